@@ -1,0 +1,29 @@
+# microdomains workflow: every figure of the paper from first principles.
+#   snakemake --cores 2                                   # default (quick) config
+#   snakemake --cores 2 --configfile config/paper.yaml    # the paper's grid
+#   snakemake --profile profiles/slurm --configfile config/paper.yaml   # on a cluster
+# Rules are split by stage; helpers and config validation live in rules/common.smk.
+
+configfile: "config/config.yaml"
+
+
+include: "rules/common.smk"
+# canonical numbers only (0.5, not 0.50): one value, one path
+wildcard_constraints:
+    P=wf.NUMBER_RE,
+    a_d=wf.NUMBER_RE,
+    domain=wf.NUMBER_RE,
+    rep=r"[0-9]+",
+    figure=r"[a-z0-9_]+",
+
+
+include: "rules/simulate.smk"
+include: "rules/analyse.smk"
+include: "rules/master.smk"
+include: "rules/figures.smk"
+
+
+rule all:
+    default_target: True
+    input:
+        all_targets(),

@@ -1,0 +1,112 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: >
+  Run configuration of the microdomains workflow. Every key has a description and a default;
+  unknown keys are errors (typos are caught). Validated once in rules/common.smk by
+  microdomains.workflow.validate_config, which names the key, the value and the allowed range.
+type: object
+additionalProperties: false
+definitions:
+  pointiness: {type: number, minimum: 0, maximum: 2, description: "pointiness P in [0, 2]"}
+  aspect: {type: number, minimum: 2, description: "division aspect ratio a_d >= 2"}
+  domain: {type: number, exclusiveMinimum: 0, description: "disk diameter D > 0"}
+  selection:
+    type: object
+    additionalProperties: false
+    description: >
+      A set of simulated cells a figure needs: the product P x a_d x domain, or explicit
+      [P, a_d] pairs in `cells` (times `domain`), each with `replicates` seeds.
+    properties:
+      P: {type: array, items: {$ref: "#/definitions/pointiness"}, minItems: 1, default: [1], description: "pointiness values"}
+      a_d: {type: array, items: {$ref: "#/definitions/aspect"}, minItems: 1, default: [4], description: "division aspect ratios"}
+      domain: {type: array, items: {$ref: "#/definitions/domain"}, minItems: 1, default: [150], description: "domain diameters"}
+      cells:
+        type: array
+        description: "explicit (P, a_d) pairs; replaces the P x a_d product when given"
+        items:
+          type: array
+          minItems: 2
+          maxItems: 2
+          prefixItems: [{$ref: "#/definitions/pointiness"}, {$ref: "#/definitions/aspect"}]
+      replicates: {type: integer, minimum: 1, default: 1, description: "independent seeds per cell"}
+      t_end: {type: number, minimum: 0, description: "simulated time this selection needs (default: simulation.t_end)"}
+properties:
+  run:
+    type: string
+    pattern: "^[A-Za-z0-9_-]+$"
+    default: default
+    description: "name of the run: outputs go to results/<run>/"
+  seed_base:
+    type: integer
+    minimum: 0
+    default: 1
+    description: "base seed; each cell's seed is derived from it and the cell (recorded in every file)"
+  model:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: "physics of shared/MODEL.md"
+    properties:
+      E: {type: number, exclusiveMinimum: 0, default: 1.0e+4, description: "contact stiffness (force = E sqrt(w) delta^1.5)"}
+      sigma_g: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.2, description: "growth rates uniform in [1 - sigma_g, 1 + sigma_g]"}
+      sigma_theta: {type: number, minimum: 0, default: 0.01, description: "daughter orientation noise (rad)"}
+      kappa: {type: number, exclusiveMinimum: 0, default: 1.0, description: "friction anisotropy zeta_perp / zeta_par"}
+  integrator:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: "time integrator (see microdomains.sim.integrators) and its step or tolerances"
+    properties:
+      name: {type: string, enum: [euler, adaptive, heun], default: euler, description: "integrator name"}
+      dt: {type: number, exclusiveMinimum: 0, default: 1.0e-4, description: "(initial) time step, growth times"}
+      max_displacement: {type: number, exclusiveMinimum: 0, default: 0.01, description: "adaptive: largest displacement per step (units of w)"}
+      max_rotation: {type: number, exclusiveMinimum: 0, default: 0.01, description: "adaptive: largest rotation per step (rad)"}
+      rtol: {type: number, exclusiveMinimum: 0, default: 1.0e-3, description: "error-controlled methods: relative tolerance"}
+      dt_max: {type: number, exclusiveMinimum: 0, default: 1.0e-2, description: "largest step an adaptive method may take"}
+  simulation:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: "run control"
+    properties:
+      t_end: {type: number, minimum: 0, default: 20.0, description: "simulated time per cell unless a selection asks for more"}
+      snapshot_every: {type: number, exclusiveMinimum: 0, default: 0.5, description: "snapshot interval"}
+      checkpoint_minutes: {type: number, exclusiveMinimum: 0, default: 5.0, description: "wall-clock minutes between checkpoints"}
+      threads: {type: integer, minimum: 1, default: 2, description: "threads per simulation job"}
+  analysis:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: "cluster analysis (microdomains.analysis)"
+    properties:
+      tolerance: {type: number, exclusiveMinimum: 0, maximum: 1.5707963267948966, default: 0.05, description: "orientation tolerance (rad) for a cluster edge"}
+      stationary_from:
+        default: auto
+        description: "start of the stationary window: 'auto' (from N(t)) or a time >= 0"
+        oneOf: [{type: string, enum: [auto]}, {type: number, minimum: 0}]
+      bins_per_decade: {type: integer, minimum: 1, default: 10, description: "log bins of cluster size per decade"}
+      s_max: {type: number, exclusiveMinimum: 1, default: 1.0e+5, description: "largest binned cluster size (newborn areas)"}
+      radial_bins: {type: integer, minimum: 1, default: 10, description: "bins of relative radius r/R"}
+      bootstrap:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "block bootstrap over frames"
+        properties:
+          n: {type: integer, minimum: 1, default: 200, description: "bootstrap resamples"}
+          block: {default: auto, description: "block length in frames or 'auto'", oneOf: [{type: string, enum: [auto]}, {type: integer, minimum: 1}]}
+      tolerance_sweep:
+        type: array
+        items: {type: number, exclusiveMinimum: 0, maximum: 1.5707963267948966}
+        default: [0.01, 0.02, 0.05, 0.1, 0.2]
+        description: "tolerances of Supp. Fig. 5"
+  master:
+    type: object
+    default: {}
+    description: "master-equation cases of Fig. 6 (microdomains.master)"
+  figures:
+    type: object
+    default: {}
+    description: "figure name -> {selection name -> selection}: the cells each figure needs"
+    additionalProperties:
+      type: object
+      additionalProperties: {$ref: "#/definitions/selection"}

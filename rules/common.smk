@@ -1,0 +1,146 @@
+# Helpers shared by every rule file. The logic lives in microdomains.workflow (tested there).
+import json
+import sys
+from pathlib import Path
+
+import yaml
+
+from microdomains import workflow as wf
+
+# Validate once, before any job: a bad key or value stops the run with a message naming the
+# key, the value and the allowed range (microdomains.workflow.ConfigError).
+CONFIG = wf.validate_config(config)
+RUN = CONFIG["run"]
+OUT = f"results/{RUN}"
+CELLS = wf.cells(CONFIG)
+PY = sys.executable  # the interpreter running snakemake: the project's venv
+SRC = Path(workflow.basedir) / "src" / "microdomains"
+
+# The resolved config (defaults filled) that every subcommand reads with --config. It is not an
+# input of any job (so editing one figure's selection reruns nothing else); the parts a rule depends
+# on are passed as params (watched by the params rerun trigger).
+RESOLVED = f"{OUT}/config.resolved.yaml"
+
+
+def _write_resolved():
+    text = yaml.safe_dump(CONFIG, sort_keys=True)
+    path = Path(RESOLVED)
+    if not path.exists() or path.read_text() != text:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(text)
+        tmp.replace(path)
+
+
+_write_resolved()
+
+CELL_DIR = f"{OUT}/cells/P{{P}}/ad{{a_d}}/D{{domain}}/rep{{rep}}"
+
+
+def code(*patterns):
+    """Source files a stage depends on; editing them reruns its jobs (mtime/input trigger).
+    Figures' code is never an input of a simulation, so restyling never resimulates."""
+    files = set()
+    for pat in patterns:
+        files.update(str(p) for p in SRC.glob(pat) if p.is_file())
+    return sorted(files)
+
+
+SIM_CODE = code("sim/*.py", "shapes.py", "contact.py", "_jit.py", "trajectory.py",
+                "cli/simulate.py")
+ANALYSIS_CODE = code("clusters.py", "stats.py", "tracking.py", "analysis.py", "shapes.py",
+                     "contact.py", "_jit.py", "trajectory.py", "cli/analyse.py")
+AGGREGATE_CODE = code("analysis.py", "stats.py", "cli/aggregate.py")
+MASTER_CODE = code("master.py", "cli/master.py")
+FIGURE_CODE = code("figures/*.py", "figures/*.mplstyle", "shapes.py", "cli/figures.py")
+
+
+def cell_of(wildcards):
+    """The configured cell of a job's wildcards; a path outside the config is an error."""
+    cell = wf.Cell.from_wildcards(wildcards.P, wildcards.a_d, wildcards.domain, wildcards.rep)
+    if cell not in CELLS:
+        raise ValueError(
+            f"cell {cell.key} is not part of run '{RUN}': no figure selection asks for it. "
+            f"Add its P/a_d/domain/replicate to a selection under 'figures' in the config "
+            f"(see config/schema.yaml), or request one of the configured cells."
+        )
+    return cell
+
+
+def cell_path(cell, name):
+    return f"{OUT}/cells/{cell.key}/{name}"
+
+
+def cell_files(cells, name):
+    return [cell_path(c, name) for c in cells]
+
+
+def n_agents_estimate(domain, a_d):
+    """Agents in a full disk: disk area / mean agent area (1.5 newborn areas)."""
+    return max(1.0, 3.14159 * domain**2 / 4 / 1.5)
+
+
+def cell_mem_mb(wildcards, attempt):
+    n = n_agents_estimate(float(wildcards.domain), float(wildcards.a_d))
+    return int(600 + 0.02 * n) * attempt
+
+
+# --- simulate -------------------------------------------------------------------------------
+SIM_PHYSICS = json.dumps(
+    {k: CONFIG[k] for k in ("model", "integrator")}
+    | {"snapshot_every": CONFIG["simulation"]["snapshot_every"]},
+    sort_keys=True,
+)
+
+
+def sim_params(wildcards):
+    spec = CELLS[cell_of(wildcards)]
+    return {"t_end": wf.fmt(spec.t_end), "seed": spec.seed}
+
+
+
+def sim_runtime(wildcards, attempt):
+    """Minutes: a generous estimate from agents x steps at ~2 us per agent-step."""
+    n = n_agents_estimate(float(wildcards.domain), float(wildcards.a_d))
+    steps = CELLS[cell_of(wildcards)].t_end / CONFIG["integrator"]["dt"]
+    return int(10 + 2e-6 * n * steps * 0.5 / 60) * attempt
+
+
+# --- figures --------------------------------------------------------------------------------
+FIGURES = [f for f in ("fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "supp4", "supp5")
+           if f in CONFIG["figures"]]
+TRAJ_SELECTIONS = {  # figure -> selections whose trajectories (snapshots) it draws
+    "fig1": ["early"],
+    "fig2": ["snapshots", "tracking"],
+    "supp4": ["mosaic"],
+}
+MOVIE_CELLS = wf.figure_cells(CONFIG, "movies") if "movies" in CONFIG["figures"] else []
+
+
+def figure_inputs(wildcards):
+    fig = wildcards.figure
+    inputs = {"code": FIGURE_CODE}
+    if fig == "fig6":
+        inputs["master"] = f"{OUT}/master/master.nc"
+        return inputs
+    if fig in ("fig2", "fig3", "fig4", "fig5"):
+        inputs["grid"] = f"{OUT}/grid.nc"
+    if fig in ("fig4", "fig5"):
+        inputs["tables"] = [f"{OUT}/tables/fits.csv", f"{OUT}/tables/phase.csv"]
+    sels = [s for s in TRAJ_SELECTIONS.get(fig, []) if s in CONFIG["figures"][fig]]
+    if sels:
+        cells = sorted({c for s in sels for c in wf.figure_cells(CONFIG, fig, s)})
+        inputs["traj"] = cell_files(cells, "traj.nc")
+    if fig == "supp5":
+        inputs["sweep"] = cell_files(wf.figure_cells(CONFIG, "supp5"), "tolerance.nc")
+    return inputs
+
+
+def movie_files():
+    return [f"{OUT}/movies/P{wf.fmt(c.P)}_ad{wf.fmt(c.a_d)}_D{wf.fmt(c.domain)}_rep{c.rep}.gif"
+            for c in MOVIE_CELLS]
+
+
+def all_targets():
+    return ([f"{OUT}/figures/{f}.pdf" for f in FIGURES] + movie_files()
+            + [f"{OUT}/tables/fits.csv", f"{OUT}/tables/phase.csv"])
