@@ -1,0 +1,131 @@
+"""Benchmark: ns per pair evaluation of the contact kernels (single thread).
+
+Pairs at P = 1 and P in {0, 0.5, 1.5, 2}, each in two classes: overlapping (separation in
+[-0.1 w, 0)) and near-miss (separation in (0, 0.1 w]). Times the production kernel
+(``contact_kernel``: the P = 1 fast path at P = 1), the scalar general path
+(``contact_general_kernel``) and ``pair_force_kernel`` on the same pairs; reports the ratio
+general / fast. Writes benchmarks/results/contact.md (table) and contact.json.
+
+Usage: python benchmarks/bench_contact.py [--pairs N] [--repeats R] [--quiet]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from microdomains import contact
+from microdomains._jit import njit
+from microdomains.provenance import atomic_path, code_version
+
+OUT = Path(__file__).resolve().parent / "results"
+W = 0.8
+TARGET_NS = {"fast": 60.0, "general": 200.0}
+
+
+@njit
+def _run(P, w, X, path):
+    pts = np.zeros((2, 2))
+    acc = 0.0
+    for q in range(X.shape[0]):
+        a = X[q]
+        if path == 0:
+            r = contact.contact_kernel(P, w, a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], pts)
+            acc += r[1]
+        elif path == 1:
+            r = contact.contact_general_kernel(P, w, a[0], a[1], a[2], a[3], a[4], a[5], a[6],
+                                               a[7], pts)
+            acc += r[1]
+        else:
+            f = contact.pair_force_kernel(P, w, 1.0, a[0], a[1], a[2], a[3], a[4], a[5], a[6],
+                                          a[7])
+            acc += f[0]
+    return acc
+
+
+def make_pairs(P: float, kind: str, n: int, rng) -> np.ndarray:
+    """n random pairs (xa, ya, ta, La, xb, yb, tb, Lb) of the given separation class."""
+    chunks, have = [], 0
+    while have < n:
+        m = 20 * n
+        X = np.empty((m, 8))
+        X[:, 0:2] = rng.uniform(-5, 5, (m, 2))
+        X[:, 2] = rng.uniform(-np.pi, np.pi, m)
+        X[:, 3] = rng.uniform(W, 2 * W, m)
+        X[:, 4:6] = X[:, 0:2] + rng.uniform(-2 * W, 2 * W, (m, 2))
+        X[:, 6] = rng.uniform(-np.pi, np.pi, m)
+        X[:, 7] = rng.uniform(W, 2 * W, m)
+        x = np.concatenate([X[:, 0], X[:, 4]])
+        y = np.concatenate([X[:, 1], X[:, 5]])
+        th = np.concatenate([X[:, 2], X[:, 6]])
+        ln = np.concatenate([X[:, 3], X[:, 7]])
+        i = np.arange(m, dtype=np.int64)
+        s = contact.separation_pairs(P, W, x, y, th, ln, i, i + m)
+        keep = (s >= -0.1 * W) & (s < 0) if kind == "overlapping" else (s > 0) & (s <= 0.1 * W)
+        chunks.append(X[keep])
+        have += int(keep.sum())
+    return np.vstack(chunks)[:n]
+
+
+def time_ns(P, X, path, repeats):
+    _run(P, W, X[:4], path)  # compile
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        _run(P, W, X, path)
+        best = min(best, time.perf_counter() - t0)
+    return best / len(X) * 1e9
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--pairs", type=int, default=100_000)
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--quiet", action="store_true")
+    args = p.parse_args(argv)
+    rng = np.random.default_rng(args.seed)
+    rows = []
+    for P in [1.0, 0.0, 0.5, 1.5, 2.0]:
+        for kind in ["overlapping", "near-miss"]:
+            X = make_pairs(P, kind, args.pairs, rng)
+            fast = time_ns(P, X, 0, args.repeats)
+            general = time_ns(P, X, 1, args.repeats)
+            force = time_ns(P, X, 2, args.repeats)
+            row = {"P": P, "pairs": kind, "contact_kernel_ns": round(fast, 1),
+                   "general_path_ns": round(general, 1), "pair_force_kernel_ns": round(force, 1),
+                   "ratio_general_over_fast": round(general / fast, 2) if P == 1.0 else None}
+            rows.append(row)
+            if not args.quiet:
+                print(row, file=sys.stderr)
+    meta = {"code_version": code_version(), "seed": args.seed, "pairs": args.pairs,
+            "repeats": args.repeats, "width": W, "timer": "best of repeats, single thread",
+            "targets_ns": TARGET_NS}
+    OUT.mkdir(parents=True, exist_ok=True)
+    with atomic_path(OUT / "contact.json") as tmp:
+        tmp.write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
+    lines = [
+        f"# Contact kernels: ns per pair (single thread, best of {args.repeats})", "",
+        f"code {meta['code_version']}, {args.pairs} pairs per row, w = {W}. Targets: "
+        f"<= {TARGET_NS['fast']:.0f} ns at P = 1, <= {TARGET_NS['general']:.0f} ns general.", "",
+        "| P | pairs | contact_kernel | general path | pair_force_kernel | general / fast |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        ratio = "" if r["ratio_general_over_fast"] is None else f"{r['ratio_general_over_fast']}"
+        lines.append(f"| {r['P']} | {r['pairs']} | {r['contact_kernel_ns']} | "
+                     f"{r['general_path_ns']} | {r['pair_force_kernel_ns']} | {ratio} |")
+    with atomic_path(OUT / "contact.md") as tmp:
+        tmp.write_text("\n".join(lines) + "\n")
+    if not args.quiet:
+        print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
