@@ -49,3 +49,26 @@ figures:
     tolerance: {cells: [[1, 3], [1, 5], [0.5, 5]], domain: [25]}
   movies:
     snapshots: {cells: [[1, 2], [0.5, 2], [1.5, 5], [1, 5], [0.5, 5]], domain: [25]}
+master:
+  # Fig. 6: steady states of the master equation for prescribed breakup rates beta(s).
+  # The exponential rate is the corrected Eq. beta_exp (the printed series has s^2/2^n where
+  # the stationarity condition needs s^2/2^(2n-1); see microdomains.master); it is positive
+  # only for C >= 1.1789e-3 a^2, hence C = 2 at a = 30.
+  grid: {s_min: 1.0, s_max: 1.0e+6, cells_per_doubling: 16, order: 3}
+  tail_tol: 1.0e-3
+  cases:
+    exp_a3:   {beta: {kind: exponential, a: 3.0, C: 1.0}, lower: absorbing}
+    exp_a10:  {beta: {kind: exponential, a: 10.0, C: 1.0}, lower: absorbing}
+    exp_a30:  {beta: {kind: exponential, a: 30.0, C: 2.0}, lower: absorbing}
+    pow_g2.5: {beta: {kind: powerlaw, gamma2: 2.5}}
+    pow_g3:   {beta: {kind: powerlaw, gamma2: 3.0}}
+    pow_g4:   {beta: {kind: powerlaw, gamma2: 4.0}}
+    mixed:
+      beta:
+        kind: mixed
+        blend: 0.5
+        regimes:
+          - {kind: exponential, a: 5.0, C: 1.0}
+          - {kind: powerlaw, gamma2: 3.0, from: 30.0}
+          - {kind: powerlaw, gamma2: 1.5, from: 1.0e+3}
+          - {kind: cutoff, from: 3.0e+4, scale: 1.0e+4}

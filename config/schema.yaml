@@ -101,8 +101,63 @@ properties:
         description: "tolerances of Supp. Fig. 5"
   master:
     type: object
+    additionalProperties: false
+    description: "master-equation steady states of Fig. 6 (microdomains.master.solve_cases)"
     default: {}
-    description: "master-equation cases of Fig. 6 (microdomains.master)"
+    properties:
+      grid:
+        type: object
+        additionalProperties: false
+        description: "log grid in x = ln s shared by all cases"
+        default: {}
+        properties:
+          s_min: {type: number, exclusiveMinimum: 0, default: 1.0, description: "smallest size (one newborn cell); nothing grows in from below"}
+          s_max: {type: number, exclusiveMinimum: 0, default: 1.0e+6, description: "largest size (>= 4 s_min; rounded up to a whole cell)"}
+          cells_per_doubling: {type: integer, minimum: 1, default: 16, description: "cells per doubling m (the 2s source is an exact shift by m cells)"}
+          order: {type: integer, enum: [1, 3, 5], default: 3, description: "Radau IIA order (1, 2 or 3 stages)"}
+      tail_tol:
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0e-3
+        description: "largest admissible rate B(s_max)/mass at which mass reaches s_max; above it the case fails as not normalisable"
+      cases:
+        type: object
+        description: "case name -> {beta, lower, upper}; when absent, the seven Fig. 6 cases of microdomains.master.DEFAULT_CONFIG"
+        additionalProperties:
+          type: object
+          additionalProperties: false
+          required: [beta]
+          properties:
+            lower: {type: string, enum: [closed, absorbing], default: closed, description: "closed: no breakup below 2 s_min; absorbing: fragments below s_min are lost (leak)"}
+            upper: {type: string, enum: [break, outflow], default: break, description: "break: clusters reaching s_max split into halves; outflow: they leave (leak)"}
+            beta:
+              type: object
+              additionalProperties: false
+              description: "breakup rate beta(s)"
+              required: [kind]
+              properties:
+                kind: {type: string, enum: [exponential, powerlaw, constant, mixed], description: "closed form (corrected Eq. beta_exp), Eq. beta_powerlaw, a constant, or the mixed Fig. 6C rate"}
+                a: {type: number, exclusiveMinimum: 0, description: "exponential: decay length of p ~ exp(-s/a); no default"}
+                C: {type: number, description: "exponential: free constant (default 1), must be >= 1.1789e-3 a^2"}
+                gamma2: {type: number, description: "powerlaw: expected p ~ s^-gamma2; no default"}
+                rate: {type: number, exclusiveMinimum: 0, description: "constant: the rate; no default"}
+                blend: {type: number, exclusiveMinimum: 0, description: "mixed: width of each transition in doublings (default 0.5)"}
+                regimes:
+                  type: array
+                  minItems: 1
+                  description: "mixed: regimes in increasing size; every one but the first has 'from'"
+                  items:
+                    type: object
+                    additionalProperties: false
+                    required: [kind]
+                    properties:
+                      kind: {type: string, enum: [exponential, powerlaw, constant, cutoff], description: "regime type; cutoff must come last"}
+                      from: {type: number, exclusiveMinimum: 0, description: "size where this regime takes over (not allowed on the first); no default"}
+                      a: {type: number, exclusiveMinimum: 0, description: "exponential regime: decay length"}
+                      C: {type: number, description: "exponential regime: free constant (default 1)"}
+                      gamma2: {type: number, description: "powerlaw regime: expected exponent"}
+                      rate: {type: number, exclusiveMinimum: 0, description: "constant regime: rate"}
+                      scale: {type: number, exclusiveMinimum: 0, description: "cutoff: ln beta grows by (s - from)/scale"}
   figures:
     type: object
     default: {}
