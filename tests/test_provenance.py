@@ -69,3 +69,14 @@ def test_open_trajectory_rejects_truncated_and_foreign(tmp_path):
         open_trajectory(tmp_path / "foreign.nc")
     with pytest.raises(FileNotFoundError, match="simulate"):
         open_trajectory(tmp_path / "missing.nc")
+
+
+def test_atomic_output_has_normal_permissions(tmp_path):
+    import os
+
+    target = tmp_path / "out.txt"
+    with atomic_path(target) as tmp:
+        tmp.write_text("x")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~mask

@@ -4,7 +4,9 @@
 # (unless `--workflow-profile none`), also on top of `--profile profiles/slurm`, where it
 # overrides per key. So only executor-neutral settings belong here; executor, jobs and
 # cluster resources live in profiles/slurm/config.yaml.
-cores: all                 # local runs use every core; on SLURM each job gets its own threads
+# No `cores:` here on purpose: a workflow profile's cores also apply to SLURM runs, where they
+# cap every rule's threads (and so the CPUs sbatch asks for) at the login node's core count.
+# Give cores on the command line: `snakemake --cores 2` (README).
 printshellcmds: true
 keep-going: false          # stop at the first failed job (the default, stated on purpose)
 rerun-incomplete: true     # a job interrupted mid-write is rerun, never trusted
