@@ -7,6 +7,9 @@
 configfile: "config/config.yaml"
 
 
+report: "report/workflow.rst"
+
+
 include: "rules/common.smk"
 # canonical numbers only (0.5, not 0.50): one value, one path
 wildcard_constraints:

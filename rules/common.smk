@@ -131,6 +131,9 @@ def figure_inputs(wildcards):
     if sels:
         cells = sorted({c for s in sels for c in wf.figure_cells(CONFIG, fig, s)})
         inputs["traj"] = cell_files(cells, "traj.nc")
+    if fig == "fig3" and "transient" in CONFIG["figures"]["fig3"]:
+        # panel B reads the frame-resolved counts, which only the per-cell file holds
+        inputs["stats"] = cell_files(wf.figure_cells(CONFIG, "fig3", "transient"), "stats.nc")
     if fig == "supp5":
         inputs["sweep"] = cell_files(wf.figure_cells(CONFIG, "supp5"), "tolerance.nc")
     return inputs

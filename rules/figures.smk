@@ -6,7 +6,12 @@ rule figure:
     input:
         unpack(figure_inputs),
     output:
-        pdf=f"{OUT}/figures/{{figure}}.pdf",
+        pdf=report(
+            f"{OUT}/figures/{{figure}}.pdf",
+            caption="../report/figure.rst",
+            category="Figures",
+            labels={"figure": "{figure}"},
+        ),
         png=f"{OUT}/figures/{{figure}}.png",
     log:
         f"{OUT}/logs/figure_{{figure}}.log",
@@ -29,7 +34,12 @@ rule movie:
         traj=f"{CELL_DIR}/traj.nc",
         code=FIGURE_CODE,
     output:
-        f"{OUT}/movies/P{{P}}_ad{{a_d}}_D{{domain}}_rep{{rep}}.gif",
+        report(
+            f"{OUT}/movies/P{{P}}_ad{{a_d}}_D{{domain}}_rep{{rep}}.gif",
+            caption="../report/movie.rst",
+            category="Movies",
+            labels={"cell": "P{P} a_d {a_d} D{domain} rep{rep}"},
+        ),
     log:
         f"{OUT}/logs/movie_P{{P}}_ad{{a_d}}_D{{domain}}_rep{{rep}}.log",
     benchmark:
