@@ -5,14 +5,57 @@ Every kernel in the package is decorated with :func:`njit` (serial) or :func:`nj
 one process per job); ``fastmath`` stays off so results do not depend on reassociation and
 the same seed gives the same bits.
 
+Cache validity: numba keys a cached kernel by its *own* source file only, so a kernel that
+calls a kernel of another module (forces -> contact -> shapes) would silently keep stale
+machine code after that other module changed. To rule this out for the whole package, the
+cache lives in a directory named after a hash of every source file of the package
+(:data:`SOURCE_HASH`): any edit anywhere gives a fresh cache (one cold compile), and the old
+directories are pruned. The base directory is ``$NUMBA_CACHE_DIR`` when set, else
+``~/.cache/microdomains/numba``.
+
 Set ``NUMBA_DISABLE_JIT=1`` to run the kernels as plain Python (slow; for coverage).
 """
 
 from __future__ import annotations
 
 import functools
+import hashlib
+import os
+import shutil
+from pathlib import Path
 
 import numba
+
+_PACKAGE = Path(__file__).resolve().parent
+#: how many per-source-hash cache directories to keep (others are pruned, oldest first)
+KEEP_CACHES = 4
+
+
+def _source_hash() -> str:
+    digest = hashlib.sha256()
+    for path in sorted(_PACKAGE.rglob("*.py")):
+        digest.update(str(path.relative_to(_PACKAGE)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _set_cache_dir() -> Path:
+    base = Path(os.environ.get("NUMBA_CACHE_DIR") or Path.home() / ".cache/microdomains/numba")
+    cache = base / f"microdomains-{SOURCE_HASH}"
+    try:
+        cache.mkdir(parents=True, exist_ok=True)
+        os.utime(cache)
+        old = sorted(base.glob("microdomains-*"), key=lambda p: p.stat().st_mtime)
+        for stale in old[:-KEEP_CACHES]:
+            shutil.rmtree(stale, ignore_errors=True)
+    except OSError:
+        return Path(numba.config.CACHE_DIR or "")
+    numba.config.CACHE_DIR = str(cache)
+    return cache
+
+
+SOURCE_HASH = _source_hash()
+CACHE_DIR = _set_cache_dir()
 
 JIT_OPTIONS: dict = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 

@@ -1,0 +1,79 @@
+"""``python -m microdomains simulate``: simulate one cell and write its trajectory.
+
+Per-cell values (``--P``, ``--a-d``, ``--domain``, ``--seed``, ``--t-end``) override the run
+config (``--config FILE``: sections ``model``, ``integrator``, ``simulation``). A rerun of the
+same command resumes from the checkpoint (``--checkpoint``, default ``<out>.ckpt``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+HELP = "simulate one cell (P, a_d, domain, seed) and write its trajectory (netCDF)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", metavar="FILE",
+                        help="run config YAML (sections model, integrator, simulation)")
+    parser.add_argument("--P", type=float, help="pointiness in [0, 2]")
+    parser.add_argument("--a-d", dest="a_d", type=float, help="division aspect ratio >= 2")
+    parser.add_argument("--domain", type=float, help="disk diameter D > 0")
+    parser.add_argument("--seed", type=int, help="random seed (integer >= 0)")
+    parser.add_argument("--t-end", dest="t_end", type=float,
+                        help="simulated time (default: simulation.t_end of the config, else 20)")
+    parser.add_argument("--out", required=True, metavar="FILE", help="output trajectory (.nc)")
+    parser.add_argument("--checkpoint", metavar="FILE",
+                        help="checkpoint file (default: <out>.ckpt); resumed if present")
+    parser.add_argument("--threads", type=int,
+                        help="numba threads (default: simulation.threads of the config)")
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--progress", dest="progress", action="store_true", default=None,
+                       help="show a progress bar on stderr (default when stderr is a terminal)")
+    group.add_argument("--quiet", dest="progress", action="store_false",
+                       help="no progress bar")
+
+
+_SIM_DEFAULTS = {"t_end": 20.0, "snapshot_every": 0.5, "checkpoint_minutes": 5.0,
+                 "threads": None}
+
+
+def load_config(path: str | None) -> dict:
+    """The run config as a dict ({} without a file); a missing file is a clear error."""
+    if path is None:
+        return {}
+    import yaml
+
+    try:
+        with open(path) as fh:
+            cfg = yaml.safe_load(fh) or {}
+    except FileNotFoundError:
+        raise FileNotFoundError(f"--config {path!r} does not exist") from None
+    if not isinstance(cfg, dict):
+        raise ValueError(f"--config {path!r} must hold a mapping, got {type(cfg).__name__}")
+    return cfg
+
+
+def run(args: argparse.Namespace) -> int:
+    import time
+
+    from ..sim import Params, simulate
+
+    cfg = load_config(args.config)
+    sim_cfg = {**_SIM_DEFAULTS, **(cfg.get("simulation") or {})}
+    unknown = set(sim_cfg) - set(_SIM_DEFAULTS)
+    if unknown:
+        raise ValueError(f"unknown config keys simulation.{sorted(unknown)}; allowed: "
+                         f"{sorted(_SIM_DEFAULTS)}")
+    params = Params.from_config(cfg, P=args.P, a_d=args.a_d, domain=args.domain, seed=args.seed)
+    t_end = args.t_end if args.t_end is not None else sim_cfg["t_end"]
+    threads = args.threads if args.threads is not None else sim_cfg["threads"]
+    progress = sys.stderr.isatty() if args.progress is None else args.progress
+    t0 = time.perf_counter()
+    ds = simulate(params, t_end, snapshot_every=sim_cfg["snapshot_every"], out=args.out,
+                  checkpoint=args.checkpoint, checkpoint_minutes=sim_cfg["checkpoint_minutes"],
+                  threads=threads, progress=progress)
+    print(f"wrote {args.out}: {ds.sizes['frame']} frames, {int(ds['count'].values[-1])} agents "
+          f"at t={float(ds['time'].values[-1]):g}, {time.perf_counter() - t0:.1f} s",
+          file=sys.stderr)
+    return 0
