@@ -19,8 +19,6 @@ rule analyse:
     resources:
         mem_mb=lambda wc, attempt: cell_mem_mb(wc, attempt) + 500,
         runtime=lambda wc, attempt: 20 * attempt,
-    group:
-        "analysis"
     shell:
         "{params.py} -m microdomains analyse {input.traj} --config {params.cfg}"
         " --replicate {wildcards.rep} --out {output.stats} > {log} 2>&1"
@@ -44,8 +42,6 @@ rule tolerance_sweep:
     resources:
         mem_mb=lambda wc, attempt: cell_mem_mb(wc, attempt) + 500,
         runtime=lambda wc, attempt: 30 * attempt,
-    group:
-        "analysis"
     shell:
         "{params.py} -m microdomains analyse {input.traj} --config {params.cfg}"
         " --replicate {wildcards.rep} --tolerance-sweep --out {output.sweep} > {log} 2>&1"

@@ -13,7 +13,11 @@ CONFIG = wf.validate_config(config)
 RUN = CONFIG["run"]
 OUT = f"results/{RUN}"
 CELLS = wf.cells(CONFIG)
-PY = sys.executable  # the interpreter running snakemake: the project's venv
+# The venv's interpreter, spelled the same however snakemake was started (python, python3,
+# bin/snakemake): it is a rule param, and a changed spelling would rerun every job.
+PY = str(Path(sys.prefix) / "bin" / "python")
+if not Path(PY).exists():
+    PY = sys.executable
 SRC = Path(workflow.basedir) / "src" / "microdomains"
 
 # The resolved config (defaults filled) that every subcommand reads with --config. It is not an
@@ -100,10 +104,10 @@ def sim_params(wildcards):
 
 
 def sim_runtime(wildcards, attempt):
-    """Minutes: a generous estimate from agents x steps at ~2 us per agent-step."""
+    """Minutes: agents x steps at 3x the measured 0.5 us per agent-step, plus 10."""
     n = n_agents_estimate(float(wildcards.domain), float(wildcards.a_d))
     steps = CELLS[cell_of(wildcards)].t_end / CONFIG["integrator"]["dt"]
-    return int(10 + 2e-6 * n * steps * 0.5 / 60) * attempt
+    return int(10 + 3 * 0.5e-6 * n * steps / 60) * attempt  # 3x the measured ~0.5 us
 
 
 # --- figures --------------------------------------------------------------------------------

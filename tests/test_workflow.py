@@ -165,3 +165,9 @@ def test_non_canonical_cell_target_matches_no_rule(tmp_path):
                     "--configfile", str(ROOT / "config/test.yaml"))
     assert proc.returncode != 0
     assert "No rule to produce" in proc.stdout + proc.stderr
+
+
+def test_readme_benchmark_tables_are_the_measured_files():
+    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "collect.py"), "--check"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr

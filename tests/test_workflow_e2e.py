@@ -1,5 +1,6 @@
 """End to end: the test config through Snakemake, then partial reruns on its results."""
 
+import os
 from pathlib import Path
 
 import xarray as xr
@@ -62,16 +63,16 @@ def test_adding_a_pointiness_value_runs_only_the_new_cell(workflow_run: Path, tm
 
 
 def test_editing_figure_code_reruns_no_simulation(workflow_run: Path):
+    """A real edit (Snakemake compares checksums, so a bare touch is not a change)."""
     style = ROOT / "src" / "microdomains" / "figures" / "style.py"
     master = ROOT / "src" / "microdomains" / "master.py"
-    for path in (style, master):
-        st = path.stat()
+    for path, expect in ((style, "figure"), (master, "master")):
+        text, st = path.read_text(), path.stat()
         try:
-            path.touch()
+            path.write_text(text + "\n# edited by test_editing_figure_code_reruns_no_simulation\n")
             counts = _dry(workflow_run, "--configfile", str(TEST_CONFIG))
         finally:
-            import os
-
+            path.write_text(text)
             os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
         assert "simulate" not in counts and "analyse" not in counts, (path, counts)
-        assert counts.get("figure", 0) >= 1, (path, counts)
+        assert counts.get(expect, 0) >= 1, (path, counts)
