@@ -1,10 +1,12 @@
 """Benchmark: ns per pair evaluation of the contact kernels (single thread).
 
 Pairs at P = 1 and P in {0, 0.5, 1.5, 2}, each in two classes: overlapping (separation in
-[-0.1 w, 0)) and near-miss (separation in (0, 0.1 w]). Times the production kernel
-(``contact_kernel``: the P = 1 fast path at P = 1), the scalar general path
-(``contact_general_kernel``) and ``pair_force_kernel`` on the same pairs; reports the ratio
-general / fast. Writes benchmarks/results/contact.md (table) and contact.json.
+[-0.1 w, 0)) and near-miss (separation in (0, 0.1 w]). Times, on the same pairs, the
+production kernel ``contact_kernel`` (the P = 1 fast path at P = 1), the scalar general path
+(``contact_general_kernel``), ``pair_force_kernel`` (theta in), and the simulator's kernel
+``pair_force_kernel_uv`` ((cos, sin) per agent precomputed, as in sim/forces.py) with its
+general-path twin; reports the ratio general / fast (P = 1) for both. Writes
+benchmarks/results/contact.md (table) and contact.json.
 
 Usage: python benchmarks/bench_contact.py [--pairs N] [--repeats R] [--quiet]
 """
@@ -41,9 +43,14 @@ def _run(P, w, X, path):
             r = contact.contact_general_kernel(P, w, a[0], a[1], a[2], a[3], a[4], a[5], a[6],
                                                a[7], pts)
             acc += r[1]
-        else:
+        elif path == 2:
             f = contact.pair_force_kernel(P, w, 1.0, a[0], a[1], a[2], a[3], a[4], a[5], a[6],
                                           a[7])
+            acc += f[0]
+        else:
+            # columns 8..11: cos ta, sin ta, cos tb, sin tb (precomputed per agent)
+            f = contact._pair_force_path(P, w, 1.0, a[0], a[1], a[8], a[9], a[3], a[4], a[5],
+                                         a[10], a[11], a[7], path - 3)
             acc += f[0]
     return acc
 
@@ -69,7 +76,9 @@ def make_pairs(P: float, kind: str, n: int, rng) -> np.ndarray:
         keep = (s >= -0.1 * W) & (s < 0) if kind == "overlapping" else (s > 0) & (s <= 0.1 * W)
         chunks.append(X[keep])
         have += int(keep.sum())
-    return np.vstack(chunks)[:n]
+    X = np.vstack(chunks)[:n]
+    return np.column_stack([X, np.cos(X[:, 2]), np.sin(X[:, 2]), np.cos(X[:, 6]),
+                            np.sin(X[:, 6])])
 
 
 def time_ns(P, X, path, repeats):
@@ -84,8 +93,8 @@ def time_ns(P, X, path, repeats):
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--pairs", type=int, default=100_000)
-    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--pairs", type=int, default=50_000)
+    p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quiet", action="store_true")
     args = p.parse_args(argv)
@@ -97,9 +106,14 @@ def main(argv=None) -> int:
             fast = time_ns(P, X, 0, args.repeats)
             general = time_ns(P, X, 1, args.repeats)
             force = time_ns(P, X, 2, args.repeats)
+            uv = time_ns(P, X, 3, args.repeats)
+            uv_general = time_ns(P, X, 4, args.repeats)
             row = {"P": P, "pairs": kind, "contact_kernel_ns": round(fast, 1),
                    "general_path_ns": round(general, 1), "pair_force_kernel_ns": round(force, 1),
-                   "ratio_general_over_fast": round(general / fast, 2) if P == 1.0 else None}
+                   "pair_force_kernel_uv_ns": round(uv, 1),
+                   "pair_force_uv_general_path_ns": round(uv_general, 1),
+                   "ratio_general_over_fast": round(general / fast, 2) if P == 1.0 else None,
+                   "ratio_uv_general_over_fast": round(uv_general / uv, 2) if P == 1.0 else None}
             rows.append(row)
             if not args.quiet:
                 print(row, file=sys.stderr)
@@ -113,13 +127,21 @@ def main(argv=None) -> int:
         f"# Contact kernels: ns per pair (single thread, best of {args.repeats})", "",
         f"code {meta['code_version']}, {args.pairs} pairs per row, w = {W}. Targets: "
         f"<= {TARGET_NS['fast']:.0f} ns at P = 1, <= {TARGET_NS['general']:.0f} ns general.", "",
-        "| P | pairs | contact_kernel | general path | pair_force_kernel | general / fast |",
-        "|---|---|---|---|---|---|",
+        "theta in: contact_kernel, general path, pair_force_kernel (2 sin/cos pairs per pair). "
+        "uv in (the simulator's call, no trigonometry): pair_force_kernel_uv and its general "
+        "path.", "",
+        "| P | pairs | contact_kernel | general path | general / fast | pair_force_kernel "
+        "| pair_force_kernel_uv | uv general path | uv general / fast |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         ratio = "" if r["ratio_general_over_fast"] is None else f"{r['ratio_general_over_fast']}"
+        ratio_uv = ("" if r["ratio_uv_general_over_fast"] is None
+                    else f"{r['ratio_uv_general_over_fast']}")
         lines.append(f"| {r['P']} | {r['pairs']} | {r['contact_kernel_ns']} | "
-                     f"{r['general_path_ns']} | {r['pair_force_kernel_ns']} | {ratio} |")
+                     f"{r['general_path_ns']} | {ratio} | {r['pair_force_kernel_ns']} | "
+                     f"{r['pair_force_kernel_uv_ns']} | {r['pair_force_uv_general_path_ns']} | "
+                     f"{ratio_uv} |")
     with atomic_path(OUT / "contact.md") as tmp:
         tmp.write_text("\n".join(lines) + "\n")
     if not args.quiet:

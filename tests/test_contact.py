@@ -241,16 +241,81 @@ def test_tip_to_tip_daughters_just_after_division_touch(P):
     assert m.separation < 0 and 1 <= len(m.overlaps) <= 2
 
 
-def test_apex_on_apex_P2():
+def test_apex_on_apex_P2_has_axial_normal_and_no_torque():
     L, depth = 3 * W, 0.1 * W
-    m = contact.manifold(2.0, W, (0, 0, 0, L), (L - depth, 0, 0, L))
+    a, b = (0, 0, 0, L), (L - depth, 0, 0, L)
+    m = contact.manifold(2.0, W, a, b)
     # the overlap is a square of diagonal `depth`; the least separating shift is its side
     assert m.separation == pytest.approx(-depth / math.sqrt(2))
-    assert abs(abs(m.normal[0]) - 1 / math.sqrt(2)) < 1e-12
+    # both 45-degree flanks tie: the blend (contact.py, step 5) gives the axial normal
+    np.testing.assert_allclose(m.normal, [1.0, 0.0], atol=1e-12)
     assert len(m.overlaps) >= 1 and np.all(m.overlaps > 0)
     assert max(m.overlaps) == pytest.approx(depth / math.sqrt(2))
-    f, ta, tb = contact.pair_force(2.0, W, E, (0, 0, 0, L), (L - depth, 0, 0, L))
-    assert f[0] > 0 and abs(cross(f, m.normal)) < 1e-9 * np.hypot(*f)
+    f, ta, tb = contact.pair_force(2.0, W, E, a, b)
+    assert f[0] > 0 and abs(f[1]) < 1e-12 * f[0]
+    assert abs(ta) < 1e-12 * f[0] * L and abs(tb) < 1e-12 * f[0] * L
+
+
+def _max_jump(fun, lo, hi, n):
+    """Largest change of fun (a vector) between neighbours of an n-point grid on [lo, hi]."""
+    vals = np.array([fun(t) for t in np.linspace(lo, hi, n)])
+    return np.max(np.abs(np.diff(vals, axis=0)), axis=0), vals
+
+
+def _tie_scene(P, kind, t):
+    """(a, b) with a tie of two separating axes at t = 0 and intersecting cores."""
+    L = 3 * W
+    if kind == "apex_rotate":  # apex on apex, b rotated by t about its centre
+        depth = (2.0 - P) * W + 0.1 * W  # 2 r_c + 0.1 w: the cores intersect
+        return (0.1, -0.2, 0.4, L), (0.1 + (L - depth) * math.cos(0.4),
+                                     -0.2 + (L - depth) * math.sin(0.4), 0.4 + t, L)
+    if kind == "apex_slide":  # apex on apex, b shifted across the axis by t w
+        depth = 0.1 * W
+        return (0.0, 0.0, 0.0, L), (L - depth, t * W, 0.0, L)
+    if kind == "tip_rotate":  # P = 0: flat tips pressed together, b rotated by t
+        return (0.0, 0.0, 0.0, L), (L - 0.05 * W, 0.2 * W, t, L)
+    # "corner": P = 0, corner into corner; the x and y depths tie at t = 0
+    d = 0.06 * W
+    return (0.0, 0.0, 0.0, L), (L - d + t * W, W - d, 0.0, L)
+
+
+@pytest.mark.parametrize(
+    ("P", "kind"),
+    [(2.0, "apex_rotate"), (2.0, "apex_slide"), (1.9, "apex_rotate"), (1.5, "apex_rotate"),
+     (0.0, "tip_rotate"), (0.0, "corner")],
+)
+def test_force_and_torque_continuous_through_tie_of_separating_axes(P, kind):
+    def ft(t):
+        a, b = _tie_scene(P, kind, t)
+        f, ta, tb = contact.pair_force(P, W, E, a, b)
+        return np.array([f[0], f[1], ta, tb])
+
+    a0, b0 = _tie_scene(P, kind, 0.0)
+    pts = np.zeros((2, 2))
+    k, sep, *_ = contact.contact_kernel(P, W, *a0, *b0, pts)
+    _, r = shapes.core(P, 3 * W, W)
+    assert k >= 1 and sep + 2 * r < 0  # the cores intersect at the tie
+    span = 0.08
+    coarse, vals = _max_jump(ft, -span, span, 161)
+    fine, _ = _max_jump(ft, -span, span, 8 * 160 + 1)
+    scale = np.max(np.abs(vals[:, :2])) * np.array([1, 1, 3 * W, 3 * W])
+    # a jump does not shrink with the grid step; a continuous function's steps do (8x finer)
+    assert np.all(fine <= 0.3 * coarse + 1e-9 * scale), (fine, coarse)
+    assert np.all(fine <= 0.02 * scale), (fine, scale)
+
+
+@pytest.mark.parametrize("P", [2.0, 1.9, 1.5])
+def test_symmetric_apex_pair_has_no_torque_at_any_common_angle(P):
+    L = 2.4
+    for theta in [0.0, -1.1, 0.7, np.pi / 2]:
+        u = np.array([math.cos(theta), math.sin(theta)])
+        depth = (2.0 - P) * W + 0.05 * W  # 2 r_c + 0.05 w: the cores intersect
+        a, b = (0.3, 0.1, theta, L), (*(np.array([0.3, 0.1]) + (L - depth) * u), theta, L)
+        f, ta, tb = contact.pair_force(P, W, E, a, b)
+        fm = np.hypot(*f)
+        assert fm > 0
+        assert abs(cross(f, u)) < 1e-9 * fm  # axial force
+        assert abs(ta) < 1e-9 * fm * L and abs(tb) < 1e-9 * fm * L
 
 
 @pytest.mark.parametrize("P", [0.0, 0.5, 1.0, 1.5, 2.0])
@@ -378,3 +443,47 @@ def test_bad_input_raises_value_error(P, width, a, match):
 def test_bad_stiffness_raises():
     with pytest.raises(ValueError, match="stiffness"):
         contact.pair_force(1.0, W, -1.0, GOOD, GOOD)
+
+
+# --------------------------------------------------------------------------------------------
+# uv kernels and the blend against the array reference
+# --------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("P", [0.0, 1.0, 1.5, 2.0])
+def test_uv_kernels_equal_theta_kernels(P):
+    rng = np.random.default_rng(int(P * 10) + 21)
+    X = random_pairs(rng, 300, W, spread=1.5)
+    pts, pts_uv = np.zeros((2, 2)), np.zeros((2, 2))
+    for row in X:
+        xa, ya, ta, La, xb, yb, tb, Lb = row
+        uv = (xa, ya, math.cos(ta), math.sin(ta), La, xb, yb, math.cos(tb), math.sin(tb), Lb)
+        assert contact.pair_force_kernel_uv(P, W, E, *uv) == contact.pair_force_kernel(
+            P, W, E, *row)
+        assert contact.contact_kernel_uv(P, W, *uv, pts_uv) == contact.contact_kernel(
+            P, W, *row, pts)
+        assert np.array_equal(pts, pts_uv)
+
+
+@pytest.mark.parametrize("P", [0.0, 0.5, 1.5, 1.9, 2.0])
+def test_blended_manifolds_match_array_reference_near_ties(P):
+    # apex on apex / corner on corner with small random offsets: many blended manifolds
+    rng = np.random.default_rng(int(P * 10) + 31)
+    n = 1500
+    L = rng.uniform(1.5 * W, 3 * W, n)
+    r = shapes.core(P, 2 * W, W)[1]
+    depth = 2 * r + rng.uniform(0.01, 0.2, n) * W
+    ta = rng.uniform(-np.pi, np.pi, n)
+    tb = ta + rng.normal(0, 0.05, n)
+    lat = rng.normal(0, 0.05, n) * W + (0.0 if P > 1 else 1.0) * (W - 0.05 * W)
+    X = np.column_stack([np.zeros(n), np.zeros(n), ta, L,
+                         (L - depth) * np.cos(ta) - lat * np.sin(ta),
+                         (L - depth) * np.sin(ta) + lat * np.cos(ta), tb, L])
+    general, ref = _batch(P, W, X, 1), _batch(P, W, X, 2)
+    assert_same_manifolds(general, ref, 1e-9 * W)
+    # the blend is active in a good share of these pairs: the normal is off every face normal
+    n_faces = 4 if P <= 1 else 8
+    ang = np.arctan2(general[:, 3], general[:, 2])
+    off = np.full(n, np.inf)
+    for t0 in (ta, tb):
+        rel = (ang - t0) * n_faces / (2 * np.pi)
+        off = np.minimum(off, np.abs(rel - np.round(rel)))
+    assert np.sum(off > 1e-6) >= 10

@@ -149,11 +149,7 @@ _SCENES = ["side_by_side", "tip_to_tip"]
 
 @pytest.mark.parametrize("P", PS)
 @pytest.mark.parametrize("scene", _SCENES)
-def test_symmetric_contacts_do_not_rotate(P, scene, request):
-    if P == 2.0 and scene == "tip_to_tip":
-        request.applymarker(pytest.mark.xfail(strict=True, reason=(
-            "contact.py: sharp apexes pressed together: SAT picks one 45-degree flank "
-            "(deterministic tie-break), so the symmetric pair gets a torque")))
+def test_symmetric_contacts_do_not_rotate(P, scene):
     w = Params(a_d=4.0).width
     L = 2.4
     a, b = {

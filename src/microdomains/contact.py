@@ -6,7 +6,8 @@ An agent is (x, y, theta, L); its shape is the core polygon of :mod:`microdomain
 rounded by r_c. For a pair (a, b):
 
 - ``separation`` = signed distance between the two *shapes*: core distance - 2 r_c when the
-  cores are apart, (core penetration depth, negative) - 2 r_c when they intersect.
+  cores are apart (exact), (core penetration depth, negative) - 2 r_c when they intersect
+  (the SAT depth; the blend of step 5 does not change it).
 - a manifold: one unit normal n from a to b and k in {0, 1, 2} points with overlaps
   delta_k = 2 r_c - s_k > 0, s_k = core separation at that point along n. Face-to-face
   contacts carry two points. k = 0 when the shapes are apart or just touch.
@@ -20,7 +21,15 @@ Kernels (numba, callable from other njit code; inputs assumed valid)::
         -> (fbx, fby, torque_a, torque_b, delta_max)
     separation_pairs(P, w, x, y, theta, length, i, j) -> (m,) separations
 
-Python entry points :func:`manifold` and :func:`pair_force` validate their input.
+and the same two kernels taking each agent's precomputed orientation (cos theta, sin theta)
+instead of theta (no trigonometry per pair; the simulator computes them once per agent)::
+
+    contact_kernel_uv(P, w, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb, pts)
+    pair_force_kernel_uv(P, w, E, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb)
+
+The theta kernels are thin wrappers of the uv kernels (identical results for
+(ca, sa) = (cos ta, sin ta)). Python entry points :func:`manifold` and :func:`pair_force`
+validate their input.
 
 Algorithm (Box2D v3 style, everything in a's body frame to limit round-off)
 ---------------------------------------------------------------------------
@@ -33,19 +42,48 @@ Algorithm (Box2D v3 style, everything in a's body frame to limit round-off)
    between the reference face and the incident polygon's (non-degenerate) edges at its support
    vertex (the optimum of the concave support-gap function lies next to the best face normal).
    d >= 2 r_c: no contact. Closest features vertex-vertex: one point, normal along them.
-4. Otherwise (face contact, or intersecting cores s <= 0): the incident face (the most
-   anti-parallel face of the other polygon) is clipped to the side planes of the reference
-   face; each end with s_k < 2 r_c is a manifold point, placed midway between the surfaces.
-   Clipped pieces shorter than ``LEN_EPS`` * w count as one point.
+4. Face contact (s > 0, closest features not vertex-vertex) or intersecting cores with a
+   single candidate axis: the incident face (the most anti-parallel face of the other polygon)
+   is clipped to the side planes of the reference face; each end with s_k < 2 r_c is a
+   manifold point, placed midway between the surfaces. Clipped pieces shorter than
+   ``LEN_EPS`` * w count as one point.
+5. Intersecting cores (s < -``LEN_EPS`` w) with several candidate axes within the window
+   omega = ``BLEND_WINDOW`` * w * |1 - P| of the best: a hard choice would flip the normal (and
+   the torque) as the best axis changes, e.g. two sharp P = 2 apexes pressed together, where
+   both 45-degree flanks tie. Instead every face c of either polygon with s_c > s - omega (and
+   normal within 120 degrees of the best, ``BLEND_COS_MIN``) gets the weight
+   u_c = (1 - (s - s_c) / omega)^2 (C1; = 1 at the best axis, = 0 at the window's edge),
+   W_c = u_c / sum u. Its manifold M_c (step 4 with face c as reference) is computed, and
+
+   - normal n = normalise(sum_c W_c n_c);
+   - separation: unchanged, the exact SAT depth s - 2 r_c (continuous: a max of continuous
+     functions). Disjoint shapes are never blended (their cores are apart, step 3);
+   - two points: the points of every M_c, ordered along the tangent of n, go to a "low" and a
+     "high" slot (a single point half to each) with weights g = W_c delta^{3/2}; a slot's
+     point is the g-weighted mean, its overlap (sum g)^{2/3} (coincident slots merge).
+
+   With the force law delta^{3/2} the blended force is (sum_c W_c F_c) along n and the torques
+   are the W-weighted lever-arm torques of the M_c, whatever the slot assignment: both are
+   continuous through the tie, and a mirror-symmetric pair (apex on apex) gets the axial
+   normal and no torque. The window shrinks to 0 at P = 1 (|1 - P| = 1 - 2 r_c / w): the
+   rounding makes rounded shapes smooth while their cores are apart, the candidate axes of the
+   thin polygons at P = 1 +- eps differ from the rod's, and the shape family stays continuous
+   in P at P = 1 (cores of rods intersect only at overlaps >= w). Degenerate
+   (|sum W_c n_c| < ``BLEND_MIN_NORM``, e.g. a cross with coincident centres): the hard choice
+   of step 4.
 
 Continuity: as a face rotates through parallel both clipped ends stay points and their
 overlaps change by (angle * face length), so the force changes continuously; at a tie the
-two reference choices give the same two points. Known discontinuity: a face of length -> 0
-(P -> 1 tips, hexagon flats at L -> w) carries two coincident points until it is shorter than
-``LEN_EPS`` * w, then one.
+two reference choices give the same two points (and inside the blend window they are
+blended). Known discontinuities: a face of length -> 0 (P -> 1 tips, hexagon flats at L -> w)
+carries two coincident points until it is shorter than ``LEN_EPS`` * w, then one; a switch
+of the incident face (relative angle 22.5 deg at P > 1, 45 deg at P < 1); with r_c > 0, the
+passage of the cores from apart (distance normal) to intersecting (SAT normal) at overlap
+2 r_c, unless the pair is symmetric.
 
 P = 1 uses a scalar segment-segment fast path (:func:`_contact_rod`) that implements the same
-algorithm and is tested against the general path.
+algorithm for cores apart (intersecting segments, a deep overlap >= w, go to the general
+path) and is tested against the general path.
 """
 
 from __future__ import annotations
@@ -60,7 +98,9 @@ from microdomains.shapes import MAX_VERTICES, core_layout, validate_shape
 
 __all__ = [
     "contact_kernel",
+    "contact_kernel_uv",
     "pair_force_kernel",
+    "pair_force_kernel_uv",
     "separation_pairs",
     "contact_general_kernel",
     "contact_reference_kernel",
@@ -70,6 +110,9 @@ __all__ = [
     "TIE_BIAS",
     "LEN_EPS",
     "DIST_EPS",
+    "BLEND_WINDOW",
+    "BLEND_COS_MIN",
+    "BLEND_MIN_NORM",
 ]
 
 #: reference-face tie-break, relative to w: b's face is the reference only if its separation
@@ -79,6 +122,16 @@ TIE_BIAS = 1e-10
 LEN_EPS = 1e-12
 #: below DIST_EPS * w a vertex-vertex direction is not normalised; the face normal is used
 DIST_EPS = 1e-12
+#: intersecting cores: SAT axes whose separation is within BLEND_WINDOW * w * |1 - P| of the
+#: best are blended (step 5). Trade-off: a wider window moves the normal further from the SAT
+#: axis but turns the torque reversal at a tie into a softer slope (a sharp apex pair of
+#: newborns at a_d = 4 crosses the window within a relative rotation of ~ +-BLEND_WINDOW rad)
+BLEND_WINDOW = 0.05
+#: only axes within 120 degrees of the best axis are blended (cos > BLEND_COS_MIN)
+BLEND_COS_MIN = -0.5
+#: blended normals shorter than this (opposing axes, e.g. crossed agents with coincident
+#: centres) are degenerate: the hard SAT choice is used
+BLEND_MIN_NORM = 0.25
 
 _INV_SQRT2 = 1.0 / math.sqrt(2.0)
 
@@ -248,13 +301,141 @@ def _clip(v1x, v1y, v2x, v2y, mx, my, w1x, w1y, w2x, w2y, reach, len_eps):
 
 
 # ---------------------------------------------------------------------------------------------
+# blending of nearly tied separating axes (intersecting cores; module docstring, step 5)
+# ---------------------------------------------------------------------------------------------
+@njit
+def _blend_weight(s1, s, window):
+    """u = (1 - (s1 - s) / window)^2 inside the window, 0 outside (C1 at both ends)."""
+    u = (s1 - s) / window
+    if u >= 1.0:
+        return 0.0
+    if u <= 0.0:
+        return 1.0
+    v = 1.0 - u
+    return v * v
+
+
+@njit
+def _slot_add(acc, wt, k, p0x, p0y, d0, p1x, p1y, d1, tx, ty):
+    """Add manifold (k points) with weight wt to the slots acc = [g, g x, g y] (low, high).
+
+    g = wt * delta^{3/2}; two points are ordered along the tangent (tx, ty); a single point
+    goes half to each slot.
+    """
+    if k == 0:
+        return
+    if k == 1:
+        g = 0.5 * wt * d0 * math.sqrt(d0)
+        acc[0] += g
+        acc[1] += g * p0x
+        acc[2] += g * p0y
+        acc[3] += g
+        acc[4] += g * p0x
+        acc[5] += g * p0y
+        return
+    if tx * p0x + ty * p0y > tx * p1x + ty * p1y:
+        p0x, p0y, d0, p1x, p1y, d1 = p1x, p1y, d1, p0x, p0y, d0
+    g = wt * d0 * math.sqrt(d0)
+    acc[0] += g
+    acc[1] += g * p0x
+    acc[2] += g * p0y
+    g = wt * d1 * math.sqrt(d1)
+    acc[3] += g
+    acc[4] += g * p1x
+    acc[5] += g * p1y
+
+
+@njit
+def _slot_finish(acc, separation, nx, ny, len_eps):
+    """The blended manifold (k, separation, nx, ny, p0x, p0y, ov0, p1x, p1y, ov1)."""
+    glo = acc[0]
+    ghi = acc[3]
+    if glo <= 0.0 and ghi <= 0.0:
+        return 0, separation, nx, ny, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    if glo <= 0.0:
+        return 1, separation, nx, ny, acc[4] / ghi, acc[5] / ghi, math.pow(ghi, 2.0 / 3.0), \
+            0.0, 0.0, 0.0
+    if ghi <= 0.0:
+        return 1, separation, nx, ny, acc[1] / glo, acc[2] / glo, math.pow(glo, 2.0 / 3.0), \
+            0.0, 0.0, 0.0
+    p0x = acc[1] / glo
+    p0y = acc[2] / glo
+    p1x = acc[4] / ghi
+    p1y = acc[5] / ghi
+    if math.hypot(p1x - p0x, p1y - p0y) <= len_eps:
+        g = glo + ghi
+        return 1, separation, nx, ny, (acc[1] + acc[4]) / g, (acc[2] + acc[5]) / g, \
+            math.pow(g, 2.0 / 3.0), 0.0, 0.0, 0.0
+    return 2, separation, nx, ny, p0x, p0y, math.pow(glo, 2.0 / 3.0), p1x, p1y, \
+        math.pow(ghi, 2.0 / 3.0)
+
+
+# ---------------------------------------------------------------------------------------------
 # general path: two rounded convex polygons in a's body frame
 # ---------------------------------------------------------------------------------------------
 @njit
-def _contact_local(P, w, dx, dy, phi, La, Lb, buf):
+def _face_sep_arr(vx, vy, nx, ny, oa, i, ob, nb):
+    """Least separation of polygon B's vertices (rows ob..ob+nb) along face i of A (row oa+i)."""
+    mx = nx[oa + i]
+    my = ny[oa + i]
+    ox = vx[oa + i]
+    oy = vy[oa + i]
+    smin = np.inf
+    for j in range(nb):
+        d = mx * (vx[ob + j] - ox) + my * (vy[ob + j] - oy)
+        if d < smin:
+            smin = d
+    return smin
+
+
+@njit
+def _face_manifold_arr(vx, vy, nx, ny, oref, nref, iref, oinc, ninc, reach, len_eps):
+    """Step 4 (array version): clip the incident face to reference face ``iref``.
+
+    Returns (k, p0x, p0y, d0, p1x, p1y, d1); overlaps along the reference face's normal.
+    """
+    r1 = oref + iref
+    r2 = oref + (iref + 1) % nref
+    v1x = vx[r1]
+    v1y = vy[r1]
+    mx = nx[r1]
+    my = ny[r1]
+    # incident face: the most anti-parallel face of the other polygon
+    dmin = np.inf
+    inc = 0
+    for j in range(ninc):
+        dd = mx * nx[oinc + j] + my * ny[oinc + j]
+        if dd < dmin:
+            dmin = dd
+            inc = j
+    i1 = oinc + inc
+    i2 = oinc + (inc + 1) % ninc
+    k, p0x, p0y, d0, p1x, p1y, d1, ok = _clip(
+        v1x, v1y, vx[r2], vy[r2], mx, my, vx[i1], vy[i1], vx[i2], vy[i2], reach, len_eps
+    )
+    if ok:
+        return k, p0x, p0y, d0, p1x, p1y, d1
+    # incident face misses the slab (rare, deep overlaps): the support vertex alone
+    smin = np.inf
+    sup = 0
+    for j in range(ninc):
+        d = mx * (vx[oinc + j] - v1x) + my * (vy[oinc + j] - v1y)
+        if d < smin:
+            smin = d
+            sup = j
+    cx = vx[oinc + sup]
+    cy = vy[oinc + sup]
+    d0 = reach - smin
+    if d0 > 0.0:
+        return 1, cx - 0.5 * smin * mx, cy - 0.5 * smin * my, d0, 0.0, 0.0, 0.0
+    return 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+
+
+@njit
+def _contact_local(P, w, dx, dy, cs, sn, La, Lb, buf):
     """Contact of a (at the origin, theta = 0) and b (centre (dx, dy), angle phi), a's frame.
 
-    buf: float64 (4, 2 * MAX_VERTICES) scratch. Returns
+    (cs, sn) = (cos phi, sin phi). buf: float64 (4, 2 * MAX_VERTICES) scratch. Returns
     (k, separation, nx, ny, p0x, p0y, ov0, p1x, p1y, ov1), normal from a to b.
     """
     vx = buf[0]
@@ -264,8 +445,8 @@ def _contact_local(P, w, dx, dy, phi, La, Lb, buf):
     M = MAX_VERTICES
     na, ra = core_layout(P, La, w, vx, vy, nx, ny)
     nb, rb = core_layout(P, Lb, w, vx[M:], vy[M:], nx[M:], ny[M:])
-    c = math.cos(phi)
-    s = math.sin(phi)
+    c = cs
+    s = sn
     for j in range(M, M + nb):
         x = vx[j]
         y = vy[j]
@@ -351,31 +532,53 @@ def _contact_local(P, w, dx, dy, phi, La, Lb, buf):
             return 1, separation, sgn * ux, sgn * uy, px, py, reach - d, 0.0, 0.0, 0.0
     else:
         separation = sep_core - reach
+        # step 5: blend the candidate axes within the window
+        window = BLEND_WINDOW * w * abs(1.0 - P)
+        n1x = sgn * mx
+        n1y = sgn * my
+        su = 0.0
+        sx = 0.0
+        sy = 0.0
+        cnt = 0
+        if sep_core > -len_eps:
+            window = 0.0  # touching to round-off: no blend (forces ~ LEN_EPS^1.5 anyway)
+        for side in range(2 if window > 0.0 else 0):
+            oA, nA, oB, nB, sg = (0, na, M, nb, 1.0) if side == 0 else (M, nb, 0, na, -1.0)
+            for i in range(nA):
+                cx = sg * nx[oA + i]
+                cy = sg * ny[oA + i]
+                if cx * n1x + cy * n1y > BLEND_COS_MIN:
+                    u = _blend_weight(sep_core, _face_sep_arr(vx, vy, nx, ny, oA, i, oB, nB),
+                                      window)
+                    if u > 0.0:
+                        su += u
+                        sx += u * cx
+                        sy += u * cy
+                        cnt += 1
+        if window > 0.0 and cnt >= 2 and math.hypot(sx, sy) >= BLEND_MIN_NORM * su:
+            h = math.hypot(sx, sy)
+            bnx = sx / h
+            bny = sy / h
+            acc = np.zeros(6)
+            for side in range(2):
+                oA, nA, oB, nB, sg = (0, na, M, nb, 1.0) if side == 0 else (M, nb, 0, na, -1.0)
+                for i in range(nA):
+                    cx = sg * nx[oA + i]
+                    cy = sg * ny[oA + i]
+                    if cx * n1x + cy * n1y > BLEND_COS_MIN:
+                        sc = _face_sep_arr(vx, vy, nx, ny, oA, i, oB, nB)
+                        u = _blend_weight(sep_core, sc, window)
+                        if u > 0.0:
+                            wt = u / su
+                            k, p0x, p0y, d0, p1x, p1y, d1 = _face_manifold_arr(
+                                vx, vy, nx, ny, oA, nA, i, oB, nB, reach, len_eps
+                            )
+                            _slot_add(acc, wt, k, p0x, p0y, d0, p1x, p1y, d1, -bny, bnx)
+            return _slot_finish(acc, separation, bnx, bny, len_eps)
 
-    # incident face: the most anti-parallel face of the other polygon
-    dmin = np.inf
-    inc = 0
-    for j in range(ninc):
-        dd = mx * nx[oinc + j] + my * ny[oinc + j]
-        if dd < dmin:
-            dmin = dd
-            inc = j
-    i1 = oinc + inc
-    i2 = oinc + (inc + 1) % ninc
-    # the incident edge runs against the reference face; clip it to the face's slab
-    k, p0x, p0y, d0, p1x, p1y, d1, ok = _clip(
-        v1x, v1y, v2x, v2y, mx, my, vx[i1], vy[i1], vx[i2], vy[i2], reach, len_eps
+    k, p0x, p0y, d0, p1x, p1y, d1 = _face_manifold_arr(
+        vx, vy, nx, ny, oref, nref, iref, oinc, ninc, reach, len_eps
     )
-    if not ok:
-        # incident face misses the slab (rare, deep overlaps): the support vertex alone
-        cx = vx[oinc + sup]
-        cy = vy[oinc + sup]
-        s0 = mx * (cx - v1x) + my * (cy - v1y)
-        d0 = reach - s0
-        if d0 > 0.0:
-            return 1, separation, sgn * mx, sgn * my, cx - 0.5 * s0 * mx, cy - 0.5 * s0 * my, \
-                d0, 0.0, 0.0, 0.0
-        return 0, separation, sgn * mx, sgn * my, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     return k, separation, sgn * mx, sgn * my, p0x, p0y, d0, p1x, p1y, d1
 
 
@@ -460,24 +663,40 @@ def _vert(hexa, a, b, c, cs, sn, tx, ty, i):
 
 
 @njit
+def _sat_face(hA, aA, bA, cA, csA, snA, txA, tyA, i, hB, aB, bB, cB, csB, snB, txB, tyB):
+    """Separation of B from face i of A: n_i . (t_B - t_A) - offset_i - h_B(-n_i).
+
+    Returns (sep, mx, my) with (mx, my) the face's outward unit normal in the common frame.
+    """
+    bx, by = _bnormal(hA, i)
+    qx, qy = _bvert(hA, aA, bA, cA, i)
+    off = bx * qx + by * qy
+    mx = csA * bx - snA * by
+    my = snA * bx + csA * by
+    hb = _bsupport(hB, aB, bB, cB, csB * mx + snB * my, -snB * mx + csB * my)
+    return mx * (txB - txA) + my * (tyB - tyA) - off - hb, mx, my
+
+
+@njit
 def _sat(hA, aA, bA, cA, csA, snA, txA, tyA, nA, hB, aB, bB, cB, csB, snB, txB, tyB):
-    """max over faces i of A of n_i . (t_B - t_A) - offset_i - h_B(-n_i); first face wins ties."""
+    """max over faces i of A of :func:`_sat_face`; first face wins ties.
+
+    Returns (sep, i, second): ``second`` = the second largest face separation (for the
+    blend's quick exclusion).
+    """
     best = -np.inf
+    second = -np.inf
     bi = 0
-    ex = txB - txA
-    ey = tyB - tyA
     for i in range(nA):
-        bx, by = _bnormal(hA, i)
-        qx, qy = _bvert(hA, aA, bA, cA, i)
-        off = bx * qx + by * qy
-        mx = csA * bx - snA * by
-        my = snA * bx + csA * by
-        hb = _bsupport(hB, aB, bB, cB, csB * mx + snB * my, -snB * mx + csB * my)
-        sep = mx * ex + my * ey - off - hb
+        sep, _, _ = _sat_face(hA, aA, bA, cA, csA, snA, txA, tyA, i, hB, aB, bB, cB, csB, snB,
+                              txB, tyB)
         if sep > best:
+            second = best
             best = sep
             bi = i
-    return best, bi
+        elif sep > second:
+            second = sep
+    return best, bi, second
 
 
 @njit
@@ -493,18 +712,125 @@ def _edge_zero(hexa, a, b, c, e, eps):
 
 
 @njit
-def _contact_poly(P, w, dx, dy, phi, La, Lb):
+def _face_manifold_poly(v1x, v1y, v2x, v2y, mx, my, hI, aI, bI, cI, csI, snI, txI, tyI, n,
+                        reach, len_eps):
+    """Step 4 (scalar version): clip the incident polygon's face to the reference face
+    [v1, v2] with outward normal m. Returns (k, p0x, p0y, d0, p1x, p1y, d1)."""
+    # incident face: most anti-parallel normal of the other polygon (in its body frame)
+    bx = csI * mx + snI * my
+    by = -snI * mx + csI * my
+    dmin = np.inf
+    inc = 0
+    for j in range(n):
+        qx, qy = _bnormal(hI, j)
+        dd = bx * qx + by * qy
+        if dd < dmin:
+            dmin = dd
+            inc = j
+    w1x, w1y = _vert(hI, aI, bI, cI, csI, snI, txI, tyI, inc)
+    w2x, w2y = _vert(hI, aI, bI, cI, csI, snI, txI, tyI, (inc + 1) % n)
+    k, p0x, p0y, d0, p1x, p1y, d1, ok = _clip(
+        v1x, v1y, v2x, v2y, mx, my, w1x, w1y, w2x, w2y, reach, len_eps
+    )
+    if ok:
+        return k, p0x, p0y, d0, p1x, p1y, d1
+    smin = np.inf
+    for j in range(n):
+        ux, uy = _vert(hI, aI, bI, cI, csI, snI, txI, tyI, j)
+        d = mx * (ux - v1x) + my * (uy - v1y)
+        if d < smin:
+            smin = d
+            w1x, w1y = ux, uy
+    d0 = reach - smin
+    if d0 > 0.0:
+        return 1, w1x - 0.5 * smin * mx, w1y - 0.5 * smin * my, d0, 0.0, 0.0, 0.0
+    return 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+
+
+@njit
+def _blend_poly(P, w, dx, dy, cs, sn, La, Lb, sep_core, n1x, n1y):
+    """Step 5 (scalar version): (done, manifold). done = False when fewer than two axes are
+    in the window or the blend is degenerate; the caller then takes the hard choice."""
+    ha, aa, ba, ca, ra = _params(P, La, w)
+    hb, ab, bb, cb, rb = _params(P, Lb, w)
+    n = 6 if ha else 4
+    window = BLEND_WINDOW * w * abs(1.0 - P)
+    if window <= 0.0 or sep_core > -LEN_EPS * w:  # P = 1, or touching to round-off
+        return False, (0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    su = 0.0
+    sx = 0.0
+    sy = 0.0
+    cnt = 0
+    for i in range(n):
+        sc, cx, cy = _sat_face(ha, aa, ba, ca, 1.0, 0.0, 0.0, 0.0, i, hb, ab, bb, cb, cs, sn,
+                               dx, dy)
+        if cx * n1x + cy * n1y > BLEND_COS_MIN:
+            u = _blend_weight(sep_core, sc, window)
+            if u > 0.0:
+                su += u
+                sx += u * cx
+                sy += u * cy
+                cnt += 1
+    for i in range(n):
+        sc, cx, cy = _sat_face(hb, ab, bb, cb, cs, sn, dx, dy, i, ha, aa, ba, ca, 1.0, 0.0,
+                               0.0, 0.0)
+        if -(cx * n1x + cy * n1y) > BLEND_COS_MIN:
+            u = _blend_weight(sep_core, sc, window)
+            if u > 0.0:
+                su += u
+                sx -= u * cx
+                sy -= u * cy
+                cnt += 1
+    h = math.hypot(sx, sy)
+    if cnt < 2 or h < BLEND_MIN_NORM * su:
+        return False, (0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    bnx = sx / h
+    bny = sy / h
+    reach = ra + rb
+    len_eps = LEN_EPS * w
+    acc = np.zeros(6)
+    for i in range(n):
+        sc, cx, cy = _sat_face(ha, aa, ba, ca, 1.0, 0.0, 0.0, 0.0, i, hb, ab, bb, cb, cs, sn,
+                               dx, dy)
+        if cx * n1x + cy * n1y > BLEND_COS_MIN:
+            u = _blend_weight(sep_core, sc, window)
+            if u > 0.0:
+                wt = u / su
+                v1x, v1y = _bvert(ha, aa, ba, ca, i)
+                v2x, v2y = _bvert(ha, aa, ba, ca, (i + 1) % n)
+                k, p0x, p0y, d0, p1x, p1y, d1 = _face_manifold_poly(
+                    v1x, v1y, v2x, v2y, cx, cy, hb, ab, bb, cb, cs, sn, dx, dy, n, reach,
+                    len_eps
+                )
+                _slot_add(acc, wt, k, p0x, p0y, d0, p1x, p1y, d1, -bny, bnx)
+    for i in range(n):
+        sc, cx, cy = _sat_face(hb, ab, bb, cb, cs, sn, dx, dy, i, ha, aa, ba, ca, 1.0, 0.0,
+                               0.0, 0.0)
+        if -(cx * n1x + cy * n1y) > BLEND_COS_MIN:
+            u = _blend_weight(sep_core, sc, window)
+            if u > 0.0:
+                wt = u / su
+                v1x, v1y = _vert(hb, ab, bb, cb, cs, sn, dx, dy, i)
+                v2x, v2y = _vert(hb, ab, bb, cb, cs, sn, dx, dy, (i + 1) % n)
+                k, p0x, p0y, d0, p1x, p1y, d1 = _face_manifold_poly(
+                    v1x, v1y, v2x, v2y, cx, cy, ha, aa, ba, ca, 1.0, 0.0, 0.0, 0.0, n, reach,
+                    len_eps
+                )
+                _slot_add(acc, wt, k, p0x, p0y, d0, p1x, p1y, d1, -bny, bnx)
+    return True, _slot_finish(acc, sep_core - reach, bnx, bny, len_eps)
+
+
+@njit
+def _contact_poly(P, w, dx, dy, cs, sn, La, Lb):
     """Scalar version of :func:`_contact_local` (same algorithm, no scratch arrays)."""
     ha, aa, ba, ca, ra = _params(P, La, w)
     hb, ab, bb, cb, rb = _params(P, Lb, w)
     n = 6 if ha else 4
-    cs = math.cos(phi)
-    sn = math.sin(phi)
     reach = ra + rb
     len_eps = LEN_EPS * w
     eps2 = len_eps * len_eps
-    sa, ia = _sat(ha, aa, ba, ca, 1.0, 0.0, 0.0, 0.0, n, hb, ab, bb, cb, cs, sn, dx, dy)
-    sb, ib = _sat(hb, ab, bb, cb, cs, sn, dx, dy, n, ha, aa, ba, ca, 1.0, 0.0, 0.0, 0.0)
+    sa, ia, sa2 = _sat(ha, aa, ba, ca, 1.0, 0.0, 0.0, 0.0, n, hb, ab, bb, cb, cs, sn, dx, dy)
+    sb, ib, sb2 = _sat(hb, ab, bb, cb, cs, sn, dx, dy, n, ha, aa, ba, ca, 1.0, 0.0, 0.0, 0.0)
     flip = sb > sa + TIE_BIAS * w
     if flip:
         hR, aR, bR, cR, csR, snR, txR, tyR, iref = hb, ab, bb, cb, cs, sn, dx, dy, ib
@@ -580,46 +906,25 @@ def _contact_poly(P, w, dx, dy, phi, La, Lb):
             return 1, separation, sgn * ux, sgn * uy, px, py, reach - d, 0.0, 0.0, 0.0
     else:
         separation = sep_core - reach
+        # runner-up over all faces of both polygons; no blend when it is outside the window
+        s2 = max(min(sa, sb), sa2, sb2)
+        if sep_core - s2 < BLEND_WINDOW * w * abs(1.0 - P):
+            done, res = _blend_poly(P, w, dx, dy, cs, sn, La, Lb, sep_core, sgn * mx, sgn * my)
+            if done:
+                return res
 
-    # incident face: most anti-parallel normal of the other polygon (in its body frame)
-    bx = csI * mx + snI * my
-    by = -snI * mx + csI * my
-    dmin = np.inf
-    inc = 0
-    for j in range(n):
-        qx, qy = _bnormal(hI, j)
-        dd = bx * qx + by * qy
-        if dd < dmin:
-            dmin = dd
-            inc = j
-    w1x, w1y = _vert(hI, aI, bI, cI, csI, snI, txI, tyI, inc)
-    w2x, w2y = _vert(hI, aI, bI, cI, csI, snI, txI, tyI, (inc + 1) % n)
-    k, p0x, p0y, d0, p1x, p1y, d1, ok = _clip(
-        v1x, v1y, v2x, v2y, mx, my, w1x, w1y, w2x, w2y, reach, len_eps
+    k, p0x, p0y, d0, p1x, p1y, d1 = _face_manifold_poly(
+        v1x, v1y, v2x, v2y, mx, my, hI, aI, bI, cI, csI, snI, txI, tyI, n, reach, len_eps
     )
-    if not ok:
-        sup = 0
-        smin = np.inf
-        for j in range(n):
-            ux, uy = _vert(hI, aI, bI, cI, csI, snI, txI, tyI, j)
-            d = mx * (ux - v1x) + my * (uy - v1y)
-            if d < smin:
-                smin = d
-                sup = j
-                w1x, w1y = ux, uy
-        d0 = reach - smin
-        if d0 > 0.0:
-            return 1, separation, sgn * mx, sgn * my, w1x - 0.5 * smin * mx, \
-                w1y - 0.5 * smin * my, d0, 0.0, 0.0, 0.0
-        return 0, separation, sgn * mx, sgn * my, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     return k, separation, sgn * mx, sgn * my, p0x, p0y, d0, p1x, p1y, d1
 
 
 @njit
-def _to_world(xa, ya, ta, res):
+def _to_world(xa, ya, ca, sa, res):
+    """Manifold from a's body frame to the world frame ((ca, sa) = a's orientation)."""
     k, sep, ux, uy, p0x, p0y, d0, p1x, p1y, d1 = res
-    c = math.cos(ta)
-    s = math.sin(ta)
+    c = ca
+    s = sa
     return (
         k, sep, c * ux - s * uy, s * ux + c * uy,
         xa + c * p0x - s * p0y, ya + s * p0x + c * p0y, d0,
@@ -628,27 +933,26 @@ def _to_world(xa, ya, ta, res):
 
 
 @njit
-def _relative(xa, ya, ta, xb, yb, tb):
-    c = math.cos(ta)
-    s = math.sin(ta)
+def _relative(xa, ya, ca, sa, xb, yb, cb, sb):
+    """b in a's body frame: (dx, dy, cos phi, sin phi), phi = theta_b - theta_a."""
     ex = xb - xa
     ey = yb - ya
-    return c * ex + s * ey, -s * ex + c * ey, tb - ta
+    return ca * ex + sa * ey, -sa * ex + ca * ey, ca * cb + sa * sb, ca * sb - sa * cb
 
 
 @njit
-def _contact_world(P, w, xa, ya, ta, La, xb, yb, tb, Lb, path):
+def _contact_world(P, w, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb, path):
     """Contact in the world frame. path: 0 = production (P = 1 fast path, else the scalar
     general path), 1 = scalar general path for every P, 2 = array reference."""
-    dx, dy, phi = _relative(xa, ya, ta, xb, yb, tb)
+    dx, dy, cs, sn = _relative(xa, ya, ca, sa, xb, yb, cb, sb)
     if path == 0 and P == 1.0:
-        res = _contact_rod(w, dx, dy, phi, La, Lb)
+        res = _contact_rod(w, dx, dy, cs, sn, La, Lb)
     elif path <= 1:
-        res = _contact_poly(P, w, dx, dy, phi, La, Lb)
+        res = _contact_poly(P, w, dx, dy, cs, sn, La, Lb)
     else:
         buf = np.empty((4, 2 * MAX_VERTICES))
-        res = _contact_local(P, w, dx, dy, phi, La, Lb, buf)
-    return _to_world(xa, ya, ta, res)
+        res = _contact_local(P, w, dx, dy, cs, sn, La, Lb, buf)
+    return _to_world(xa, ya, ca, sa, res)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -663,19 +967,19 @@ def _rod_end(h, cs, sn, tx, ty, i):
 
 
 @njit
-def _contact_rod(w, dx, dy, phi, La, Lb):
-    """Rods (P = 1) in a's frame: a = segment [-ha, ha] x {0}, b centre (dx, dy), angle phi.
+def _contact_rod(w, dx, dy, cs, sn, La, Lb):
+    """Rods (P = 1) in a's frame: a = segment [-ha, ha] x {0}, b centre (dx, dy), angle phi,
+    (cs, sn) = (cos phi, sin phi).
 
     The general algorithm on the P = 1 layout (4 faces: +tip, side, -tip, side) in closed
     form: same faces, order and tie-breaks as :func:`_contact_poly`, so the same result to
-    round-off; the exact core distance is the segment-segment distance.
+    round-off; the exact core distance is the segment-segment distance. Crossing segments
+    (cores intersect: overlap >= w, rare) are handed to the general path (blend, step 5).
     """
     r = 0.5 * w
     reach = w
     ha = max(0.5 * La - r, 0.0)
     hb = max(0.5 * Lb - r, 0.0)
-    cs = math.cos(phi)
-    sn = math.sin(phi)
     len_eps = LEN_EPS * w
     # SAT, a's faces: normals (1,0), (0,1), (-1,0), (0,-1)
     tip = ha + hb * abs(cs)
@@ -707,6 +1011,9 @@ def _contact_rod(w, dx, dy, phi, La, Lb):
     if dp - side > sb:
         sb = dp - side
         ib = 3
+    sep_core = max(sa, sb)
+    if sep_core <= 0.0:
+        return _contact_poly(1.0, w, dx, dy, cs, sn, La, Lb)
     flip = sb > sa + TIE_BIAS * w
     if flip:
         # reference = b, incident = a (a's frame seen from b: keep a's-frame coordinates)
@@ -717,7 +1024,6 @@ def _contact_rod(w, dx, dy, phi, La, Lb):
         hR, csR, snR, txR, tyR, iref = ha, 1.0, 0.0, 0.0, 0.0, ia
         hI, csI, snI, txI, tyI = hb, cs, sn, dx, dy
         sgn = 1.0
-    sep_core = max(sa, sb)
     v1x, v1y = _rod_end(hR, csR, snR, txR, tyR, iref)
     v2x, v2y = _rod_end(hR, csR, snR, txR, tyR, (iref + 1) % 4)
     if iref == 0:
@@ -732,25 +1038,23 @@ def _contact_rod(w, dx, dy, phi, La, Lb):
     e1x, e1y = _rod_end(hI, csI, snI, txI, tyI, 0)
     e2x, e2y = _rod_end(hI, csI, snI, txI, tyI, 2)
 
-    if sep_core > 0.0:
-        d2, ps, pt, c1x, c1y, c2x, c2y = _segment_closest(
-            v1x, v1y, v2x, v2y, e1x, e1y, e2x, e2y, len_eps * len_eps
-        )
-        d = math.sqrt(d2)
-        separation = d - reach
-        if d >= reach:
-            if d > DIST_EPS * w:
-                return 0, separation, sgn * (c2x - c1x) / d, sgn * (c2y - c1y) / d, \
-                    0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-            return 0, separation, sgn * mx, sgn * my, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-        inc_vertex = 2.0 * hI <= len_eps or pt <= 0.0 or pt >= 1.0
-        if (ps <= 0.0 or ps >= 1.0) and inc_vertex and d > DIST_EPS * w:
-            ux = (c2x - c1x) / d
-            uy = (c2y - c1y) / d
-            return 1, separation, sgn * ux, sgn * uy, 0.5 * (c1x + c2x), 0.5 * (c1y + c2y), \
-                reach - d, 0.0, 0.0, 0.0
-    else:
-        separation = sep_core - reach
+    # cores apart: exact segment-segment distance
+    d2, ps, pt, c1x, c1y, c2x, c2y = _segment_closest(
+        v1x, v1y, v2x, v2y, e1x, e1y, e2x, e2y, len_eps * len_eps
+    )
+    d = math.sqrt(d2)
+    separation = d - reach
+    if d >= reach:
+        if d > DIST_EPS * w:
+            return 0, separation, sgn * (c2x - c1x) / d, sgn * (c2y - c1y) / d, \
+                0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return 0, separation, sgn * mx, sgn * my, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    inc_vertex = 2.0 * hI <= len_eps or pt <= 0.0 or pt >= 1.0
+    if (ps <= 0.0 or ps >= 1.0) and inc_vertex and d > DIST_EPS * w:
+        ux = (c2x - c1x) / d
+        uy = (c2y - c1y) / d
+        return 1, separation, sgn * ux, sgn * uy, 0.5 * (c1x + c2x), 0.5 * (c1y + c2y), \
+            reach - d, 0.0, 0.0, 0.0
     # incident face: the most anti-parallel of the incident rod's normals u, u_perp, -u, -u_perp
     bu = csI * mx + snI * my
     bp = -snI * mx + csI * my
@@ -787,9 +1091,9 @@ def _contact_rod(w, dx, dy, phi, La, Lb):
 # public kernels (contract)
 # ---------------------------------------------------------------------------------------------
 @njit
-def _contact_out(P, w, xa, ya, ta, La, xb, yb, tb, Lb, pts, path):
+def _contact_out(P, w, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb, pts, path):
     k, sep, ux, uy, p0x, p0y, d0, p1x, p1y, d1 = _contact_world(
-        P, w, xa, ya, ta, La, xb, yb, tb, Lb, path
+        P, w, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb, path
     )
     pts[0, 0] = p0x
     pts[0, 1] = p0y
@@ -799,25 +1103,37 @@ def _contact_out(P, w, xa, ya, ta, La, xb, yb, tb, Lb, pts, path):
 
 
 @njit
+def contact_kernel_uv(P, w, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb, pts):
+    """:func:`contact_kernel` with each agent's orientation given as (cos theta, sin theta).
+
+    (ca, sa), (cb, sb) must be unit vectors (the caller computes them once per agent).
+    """
+    return _contact_out(P, w, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb, pts, 0)
+
+
+@njit
 def contact_kernel(P, w, xa, ya, ta, La, xb, yb, tb, Lb, pts):
     """Contact manifold of agents a and b (world frame).
 
     Returns (k, separation, nx, ny, ov0, ov1); writes the points to ``pts`` float64 (2, 2)
     (row = point). k in {0, 1, 2}; (nx, ny) unit normal from a to b; unused ov = 0.
     """
-    return _contact_out(P, w, xa, ya, ta, La, xb, yb, tb, Lb, pts, 0)
+    return _contact_out(P, w, xa, ya, math.cos(ta), math.sin(ta), La, xb, yb, math.cos(tb),
+                        math.sin(tb), Lb, pts, 0)
 
 
 @njit
 def contact_general_kernel(P, w, xa, ya, ta, La, xb, yb, tb, Lb, pts):
     """:func:`contact_kernel` without the P = 1 fast path (reference for tests/benchmarks)."""
-    return _contact_out(P, w, xa, ya, ta, La, xb, yb, tb, Lb, pts, 1)
+    return _contact_out(P, w, xa, ya, math.cos(ta), math.sin(ta), La, xb, yb, math.cos(tb),
+                        math.sin(tb), Lb, pts, 1)
 
 
 @njit
 def contact_reference_kernel(P, w, xa, ya, ta, La, xb, yb, tb, Lb, pts):
     """:func:`contact_kernel` by the array reference (SAT over all vertex pairs)."""
-    return _contact_out(P, w, xa, ya, ta, La, xb, yb, tb, Lb, pts, 2)
+    return _contact_out(P, w, xa, ya, math.cos(ta), math.sin(ta), La, xb, yb, math.cos(tb),
+                        math.sin(tb), Lb, pts, 2)
 
 
 @njit
@@ -847,6 +1163,22 @@ def _force_from(E, w, xa, ya, xb, yb, res):
 
 
 @njit
+def _pair_force_path(P, w, E, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb, path):
+    res = _contact_world(P, w, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb, path)
+    return _force_from(E, w, xa, ya, xb, yb, res)
+
+
+@njit
+def pair_force_kernel_uv(P, w, E, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb):
+    """:func:`pair_force_kernel` with orientations (cos theta, sin theta) per agent.
+
+    No trigonometry per pair: the simulator computes (ca, sa) once per agent and force
+    evaluation. (ca, sa), (cb, sb) must be unit vectors.
+    """
+    return _pair_force_path(P, w, E, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb, 0)
+
+
+@njit
 def pair_force_kernel(P, w, E, xa, ya, ta, La, xb, yb, tb, Lb):
     """Force on b, torques about each centre and the largest overlap of the pair.
 
@@ -854,8 +1186,8 @@ def pair_force_kernel(P, w, E, xa, ya, ta, La, xb, yb, tb, Lb):
     force on b = sum_k f_k n, on a its negative; torque_i = sum_k (p_k - r_i) x (+-f_k n).
     Returns (fbx, fby, torque_a, torque_b, delta_max); all zero when apart.
     """
-    res = _contact_world(P, w, xa, ya, ta, La, xb, yb, tb, Lb, 0)
-    return _force_from(E, w, xa, ya, xb, yb, res)
+    return _pair_force_path(P, w, E, xa, ya, math.cos(ta), math.sin(ta), La, xb, yb,
+                            math.cos(tb), math.sin(tb), Lb, 0)
 
 
 @njit
@@ -867,7 +1199,8 @@ def separation_pairs(P, w, x, y, theta, length, i, j):
         a = i[q]
         b = j[q]
         res = _contact_world(
-            P, w, x[a], y[a], theta[a], length[a], x[b], y[b], theta[b], length[b], 0
+            P, w, x[a], y[a], math.cos(theta[a]), math.sin(theta[a]), length[a], x[b], y[b],
+            math.cos(theta[b]), math.sin(theta[b]), length[b], 0
         )
         out[q] = res[1]
     return out

@@ -4,8 +4,9 @@ Contract (``shared/MODEL.md``, "Contact forces", "Motion")
 -----------------------------------------------------------
 For the pairs of a :class:`~microdomains.sim.neighbours.NeighbourList`,
 :func:`velocities` computes per agent the total contact force ``F_i``, torque ``tau_i`` and
-largest overlap ``delta_i`` from :func:`microdomains.contact.pair_force_kernel` (point force
-``E sqrt(w) delta^(3/2)`` along the manifold normal) and the velocities
+largest overlap ``delta_i`` from :func:`microdomains.contact.pair_force_kernel_uv` (point
+force ``E sqrt(w) delta^(3/2)`` along the manifold normal; the orientations (cos, sin) are
+computed once per agent and evaluation, ``ux, uy``) and the velocities
 
     v_i = 1/(zeta A_i) [u_i u_i^T + kappa^-1 (I - u_i u_i^T)] F_i,
     omega_i = tau_i / (zeta J_i),   A_i = L_i w,  J_i = A_i (L_i^2 + w^2) / 12,  zeta = 1.
@@ -27,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import njit, njit_parallel, prange
-from ..contact import pair_force_kernel
+from ..contact import pair_force_kernel, pair_force_kernel_uv
 from .neighbours import boxes_overlap
 
 
@@ -38,8 +39,8 @@ def _add_pair(P, w, E, a, b, x, y, theta, length, ux, uy, fx, fy, tq, ov):
     if not boxes_overlap(x[b] - x[a], y[b] - y[a], ux[a], uy[a], length[a], ux[b], uy[b],
                          length[b], w):
         return
-    fbx, fby, ta, tb, dmax = pair_force_kernel(
-        P, w, E, x[a], y[a], theta[a], length[a], x[b], y[b], theta[b], length[b]
+    fbx, fby, ta, tb, dmax = pair_force_kernel_uv(
+        P, w, E, x[a], y[a], ux[a], uy[a], length[a], x[b], y[b], ux[b], uy[b], length[b]
     )
     if dmax > 0.0:
         fx[a] -= fbx
