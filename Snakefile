@@ -4,7 +4,9 @@
 #   snakemake --profile profiles/slurm --configfile config/paper.yaml   # on a cluster
 # Rules are split by stage; helpers and config validation live in rules/common.smk.
 
-configfile: "config/config.yaml"
+# the default config, found next to this Snakefile also when run with -d elsewhere;
+# --configfile replaces it (Snakemake then ignores this directive)
+configfile: f"{workflow.basedir}/config/config.yaml"
 
 
 report: "report/workflow.rst"

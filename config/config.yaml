@@ -4,15 +4,21 @@
 run: default
 seed_base: 1
 model:
-  # Contact stiffness: calibration in benchmarks/calibrate_E.py (median central overlap ~5 % of w
-  # at D = 150, P = 1, a_d = 4); the measured overlap is recorded beside the value.
+  # Contact stiffness. Measured (benchmarks/calibrate_E.py, P = 1, a_d = 4, median central pair
+  # overlap): E = 1e4 gives 5.9 % of w at D = 40, 13.5 % at D = 80, 35 % at D = 150 (the centre
+  # pressure grows like R^2). MODEL.md's 5 % at D = 150 needs E ~ 1.4e5 (extrapolated; used by
+  # config/paper.yaml). Reduced-size runs keep the same overlap fraction at their own scale
+  # instead: E = 1e4 is 5 % at D ~ 40 (3 % at D = 25). Softer E is not an option:
+  # benchmarks/results/stiffness.md (20 % overlap lowers <s> by ~8 sigma).
   E: 1.0e+4
   sigma_g: 0.2
   sigma_theta: 0.01
   kappa: 1.0
 integrator:
-  name: euler
-  dt: 1.0e-4
+  # rkc1 at dt = 1e-3: cheapest measured setting (benchmarks/results/work_precision.md); Euler at
+  # dt = 1e-4 is wrong at P = 0.5 (<s> -44 %) and turns P = 0 agents by up to 0.38 rad per step.
+  name: rkc1
+  dt: 1.0e-3
 simulation:
   t_end: 10.0
   snapshot_every: 0.5

@@ -2,6 +2,16 @@
 # P in {0, 0.25, ..., 2}, a_d in {2, ..., 7}, D = 150; domain sweep D in {50, ..., 300} (Fig. 3).
 run: paper
 seed_base: 1
+model:
+  # MODEL.md calibration: median central overlap ~5 % of w at D = 150. Extrapolated from the
+  # measured D = 40 runs (overlap ~ E^(-2/3) R^(4/3), benchmarks/results/calibrate_E.md); a
+  # relaxed D = 150 run at this E is still to be measured (issue "speed against error").
+  E: 1.4e+5
+integrator:
+  # provisional: rkc1 is the cheapest method measured at D = 40; at D = 150 no integrator has
+  # been demonstrated yet (benchmarks/results/work_precision.md). Expect hours per cell.
+  name: rkc1
+  dt: 1.0e-3
 simulation:
   t_end: 30.0
   snapshot_every: 0.5

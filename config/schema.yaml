@@ -56,11 +56,11 @@ properties:
     default: {}
     description: "time integrator (see microdomains.sim.integrators) and its step or tolerances"
     properties:
-      name: {type: string, enum: [euler, adaptive, heun], default: euler, description: "integrator name"}
-      dt: {type: number, exclusiveMinimum: 0, default: 1.0e-4, description: "(initial) time step, growth times"}
-      max_displacement: {type: number, exclusiveMinimum: 0, default: 0.01, description: "adaptive: largest displacement per step (units of w)"}
-      max_rotation: {type: number, exclusiveMinimum: 0, default: 0.01, description: "adaptive: largest rotation per step (rad)"}
-      rtol: {type: number, exclusiveMinimum: 0, default: 1.0e-3, description: "error-controlled methods: relative tolerance"}
+      name: {type: string, enum: [euler, heun, adaptive, rkc1, rkc2], default: euler, description: "integrator name (microdomains.sim.integrators)"}
+      dt: {type: number, exclusiveMinimum: 0, default: 1.0e-4, description: "fixed step (euler, heun, rkc1, rkc2); initial trial step (adaptive); growth times"}
+      max_displacement: {type: number, exclusiveMinimum: 0, default: 0.01, description: "adaptive: hard cap of the displacement per accepted step (units of w)"}
+      max_rotation: {type: number, exclusiveMinimum: 0, default: 0.01, description: "adaptive: hard cap of the rotation per accepted step (rad)"}
+      rtol: {type: number, exclusiveMinimum: 0, default: 1.0e-3, description: "adaptive: local error tolerance per step (units of w for positions, rad for angles)"}
       dt_max: {type: number, exclusiveMinimum: 0, default: 1.0e-2, description: "largest step an adaptive method may take"}
   simulation:
     type: object

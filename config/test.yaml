@@ -2,8 +2,8 @@
 run: test
 seed_base: 7
 integrator:
-  name: euler
-  dt: 1.0e-4
+  name: rkc1
+  dt: 1.0e-3
 simulation:
   t_end: 5.0
   snapshot_every: 0.5

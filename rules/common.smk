@@ -103,11 +103,26 @@ def sim_params(wildcards):
 
 
 
+def rhs_per_time_unit():
+    """Force evaluations per simulated time unit: 1/dt for fixed-step Euler/Heun (x2 for
+    Heun); for RKC the measured ~6000 at D = 40, E = 1e4 scaled like sqrt(stiffness), i.e.
+    (E/1e4)^(1/3) (D/40)^(1/3) (benchmarks/results/work_precision.md, stiffness.md)."""
+    integ = CONFIG["integrator"]
+    if integ["name"] in ("euler", "heun"):
+        return (2.0 if integ["name"] == "heun" else 1.0) / integ["dt"]
+    return None
+
+
 def sim_runtime(wildcards, attempt):
-    """Minutes: agents x steps at 3x the measured 0.5 us per agent-step, plus 10."""
-    n = n_agents_estimate(float(wildcards.domain), float(wildcards.a_d))
-    steps = CELLS[cell_of(wildcards)].t_end / CONFIG["integrator"]["dt"]
-    return int(10 + 3 * 0.5e-6 * n * steps / 60) * attempt  # 3x the measured ~0.5 us
+    """Minutes: agents x force evaluations at 3x the measured 0.5 us per agent-evaluation."""
+    domain = float(wildcards.domain)
+    n = n_agents_estimate(domain, float(wildcards.a_d))
+    per_time = rhs_per_time_unit()
+    if per_time is None:
+        per_time = max(1.0 / CONFIG["integrator"]["dt"],
+                       6000.0 * (CONFIG["model"]["E"] / 1e4) ** (1 / 3) * (domain / 40) ** (1 / 3))
+    evals = CELLS[cell_of(wildcards)].t_end * per_time
+    return int(10 + 3 * 0.5e-6 * n * evals / 60) * attempt
 
 
 # --- figures --------------------------------------------------------------------------------

@@ -192,20 +192,22 @@ def test_cli_writes_trajectory_and_reports_bad_input(tmp_path, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("P", "dt"), [(0.0, 5e-5), (2.0, 1e-4)])
+@pytest.mark.parametrize(("P", "dt"), [(0.0, 5e-5), (2.0, 5e-5)])
 def test_sharp_cornered_colonies_fill_a_d30_disk_stably(P, dt):
-    """Hard cases: r_c = 0 cores. Full disk, no NaN (a blow-up raises), bounded overlap,
-    no agent moving or turning much in one step.
+    """Hard cases: r_c = 0 cores. Colony reaches the rim, no NaN (a blow-up raises), bounded
+    overlap, no agent moving or turning much in one step (Euler; for rkc1 see
+    tests/test_integrators.py).
 
-    Measured (seed 5): P = 2, dt = 1e-4: max overlap 0.063, step 0.035, 0.047 rad.
-    P = 0 needs dt = 5e-5 (max 0.026 rad per step); at dt = 1e-4 Euler chatters in rotation
-    (786 of 75000 steps turn an agent by > 0.05 rad, up to 0.38 rad).
+    Measured (seed 5) with the blended contact: P = 0 and P = 2 need dt = 5e-5; at dt = 1e-4
+    Euler turns single agents by > 0.05 rad per step (P = 0: up to 0.38 rad). Flat-tipped
+    P = 0 colonies grow as long columns that leave through the rim, so at t = 7.5 they hold
+    fewer agents (~190) than a packed disk (~470): the count threshold is 150.
     """
     p = Params(P=P, a_d=4.0, domain=30.0, seed=5, dt=dt)
     ds = simulate(p, 7.5, snapshot_every=0.5)
     a = ds.attrs
-    assert a["n_removals"] > 0  # the disk is full
-    assert int(ds["count"].values[-1]) > 250
+    assert a["n_removals"] > 0  # the colony has reached the rim
+    assert int(ds["count"].values[-1]) > 150
     assert a["max_overlap"] < 0.15 * p.width
     # a step shorter than half the skin (0.2 w) cannot jump past a neighbour
     assert a["integrator_max_step_displacement"] < 0.2 * p.width

@@ -171,3 +171,10 @@ def test_readme_benchmark_tables_are_the_measured_files():
     proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "collect.py"), "--check"],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
+
+
+def test_schema_integrators_are_the_implemented_ones():
+    from microdomains.sim.params import INTEGRATOR_NAMES
+
+    enum = wf.load_schema()["properties"]["integrator"]["properties"]["name"]["enum"]
+    assert sorted(enum) == sorted(INTEGRATOR_NAMES)

@@ -27,6 +27,8 @@ from typing import ClassVar
 import numpy as np
 
 from .._jit import njit
+from ..contact import contact_kernel
+from .neighbours import boxes_overlap
 from .params import Params
 
 #: relative slack when counting the remaining steps of a segment (absorbs round-off in t)
@@ -34,6 +36,16 @@ STEP_COUNT_RTOL = 1e-9
 #: a step that turns some agent by more than this (rad; the clustering tolerance) is counted
 #: in ``large_rotation_steps``: a symptom of an unstable or inaccurate step
 ROTATION_WARN = 0.05
+
+#: an RKC step that turns some agent by more than this (rad) is rejected and halved: the
+#: linear stability bound does not cover contacts that change within the step (measured on
+#: a D = 150 scene at E = 1e4, dt = 1e-3: single steps turning agents by 6.8 rad (rkc1) and
+#: 42 rad (rkc2) without the guard)
+ROTATION_GUARD = 0.5
+#: damping of RKC1 (Verwer et al. 1990: 0.05 keeps |R| <= 1 - eps/3 inside the interval)
+RKC1_DAMPING = 0.05
+#: damping of RKC2 (Sommeijer, Shampine & Verwer 1997)
+RKC2_DAMPING = 2.0 / 13.0
 
 INTEGRATORS: dict[str, type[Integrator]] = {}
 
@@ -150,6 +162,444 @@ class Heun(Integrator):
         rot = float(np.max(np.abs(s.theta - q0[2]))) if s.n else 0.0
         self._record(h, disp, rot, 2)
         return t_stop if n == 1 else t + h
+
+
+# --------------------------------------------------------------------------------------------
+# contact scan: energy and a spectral-radius bound of the linearised dynamics
+# --------------------------------------------------------------------------------------------
+@njit
+def _expand_pairs(order, start, nbr, twin):
+    """Candidate pairs of a neighbour list as slot arrays ``(i, j)`` (m,), twins expanded
+    (same set as :meth:`NeighbourList.pairs`, in a fixed order)."""
+    m = 0
+    for p in range(len(order)):
+        a = order[p]
+        for k in range(start[p], start[p + 1]):
+            b = nbr[k]
+            m += (1 + (twin[a] >= 0)) * (1 + (twin[b] >= 0))
+    for a in range(len(twin)):
+        if twin[a] >= 0:
+            m += 1
+    ii = np.empty(m, np.int64)
+    jj = np.empty(m, np.int64)
+    q = 0
+    for p in range(len(order)):
+        a = order[p]
+        for k in range(start[p], start[p + 1]):
+            b = nbr[k]
+            for u in range(2):
+                aa = a if u == 0 else twin[a]
+                if aa < 0:
+                    continue
+                for v in range(2):
+                    bb = b if v == 0 else twin[b]
+                    if bb < 0:
+                        continue
+                    ii[q] = aa
+                    jj[q] = bb
+                    q += 1
+    for a in range(len(twin)):
+        if twin[a] >= 0:
+            ii[q] = a
+            jj[q] = twin[a]
+            q += 1
+    return ii, jj
+
+
+@njit
+def _mobility_along(nx, ny, cx, ux, uy, area, inv_kappa, inv_j):
+    """g^T M g of one agent for a contact gradient g = (n, c) (translation n, rotation c)."""
+    npar = nx * ux + ny * uy
+    return (npar * npar + inv_kappa * (1.0 - npar * npar)) / area + cx * cx * inv_j
+
+
+@njit
+def _contact_scan(P, w, E, kappa, x, y, theta, length, alive, pi, pj, row):
+    """Overlap energy and block-Gershgorin row sums of the linearised dynamics.
+
+    For every manifold point c of the pairs (pi[k], pj[k]) with overlap delta_c > 0:
+    U += (2/5) E sqrt(w) delta_c^{5/2} (the potential of f = E sqrt(w) delta^{3/2}), and
+    with the contact stiffness k_c = (3/2) E sqrt(w) delta_c^{1/2} and mu_{c,i} = g_i^T M_i g_i
+    (g_i the gradient of delta_c in agent i's coordinates, M_i its mobility):
+    row[i] += k_c (mu_{c,i} + sqrt(mu_{c,i} mu_{c,j})). ``row`` (n,) is overwritten.
+    """
+    for i in range(len(row)):
+        row[i] = 0.0
+    pts = np.empty((2, 2))
+    inv_kappa = 1.0 / kappa
+    sw = math.sqrt(w)
+    energy = 0.0
+    for q in range(len(pi)):
+        a = pi[q]
+        b = pj[q]
+        if not (alive[a] and alive[b]):
+            continue
+        uax = math.cos(theta[a])
+        uay = math.sin(theta[a])
+        ubx = math.cos(theta[b])
+        uby = math.sin(theta[b])
+        if not boxes_overlap(x[b] - x[a], y[b] - y[a], uax, uay, length[a], ubx, uby,
+                             length[b], w):
+            continue
+        k, _, nx, ny, ov0, ov1 = contact_kernel(P, w, x[a], y[a], theta[a], length[a],
+                                                x[b], y[b], theta[b], length[b], pts)
+        area_a = length[a] * w
+        area_b = length[b] * w
+        inv_ja = 12.0 / (area_a * (length[a] * length[a] + w * w))
+        inv_jb = 12.0 / (area_b * (length[b] * length[b] + w * w))
+        for c in range(k):
+            d = ov0 if c == 0 else ov1
+            if not d > 0.0:
+                continue
+            energy += 0.4 * E * sw * d * d * math.sqrt(d)
+            kc = 1.5 * E * sw * math.sqrt(d)
+            ca = (pts[c, 0] - x[a]) * ny - (pts[c, 1] - y[a]) * nx
+            cb = (pts[c, 0] - x[b]) * ny - (pts[c, 1] - y[b]) * nx
+            mua = _mobility_along(nx, ny, ca, uax, uay, area_a, inv_kappa, inv_ja)
+            mub = _mobility_along(nx, ny, cb, ubx, uby, area_b, inv_kappa, inv_jb)
+            cross = math.sqrt(mua * mub)
+            row[a] += kc * (mua + cross)
+            row[b] += kc * (mub + cross)
+    return energy
+
+
+def _scan(system) -> tuple[float, np.ndarray]:
+    """(U, row sums) for the current state; the neighbour list must be valid (prepare())."""
+    s = system.state
+    p = system.params
+    nl = system.nlist
+    pi, pj = _expand_pairs(nl.order, nl.start, nl.nbr, nl.twin)
+    row = np.empty(s.n)
+    u = _contact_scan(p.P, system.width, p.E, p.kappa, s.x, s.y, s.theta, s.length, s.alive,
+                      pi, pj, row)
+    return float(u), row
+
+
+def contact_energy(system) -> float:
+    """Total overlap potential U = sum over manifold points (2/5) E sqrt(w) delta^{5/2} of
+    the current state (the function whose negative gradient the contact forces are; it does
+    not increase along an exact relaxation without growth). Calls ``system.prepare()``."""
+    system.prepare()
+    return _scan(system)[0]
+
+
+def spectral_bound(system) -> float:
+    """Upper bound of the spectral radius of M K, the overdamped linearisation of the current
+    state (M the SPD mobility, K = sum_c k_c g_c g_c^T the contact stiffness without the
+    small geometric term f_c * Hess(delta_c)), by the block Gershgorin theorem on
+    M^{1/2} K M^{1/2}: rho <= max_i sum_{c at i} k_c (mu_{c,i} + sqrt(mu_{c,i} mu_{c,j})).
+    Non-iterative (no convergence to check). Calls ``system.prepare()``."""
+    system.prepare()
+    row = _scan(system)[1]
+    return float(row.max()) if len(row) else 0.0
+
+
+def _copy3(vals) -> np.ndarray:
+    """(3, n) copy of the first three arrays of an rhs result (vx, vy, omega)."""
+    return np.stack(vals[:3])
+
+
+def _step_extent(dq: np.ndarray) -> tuple[float, float]:
+    """(max |dr|, max |dtheta|) of a (3, n) increment."""
+    if dq.shape[1] == 0:
+        return 0.0, 0.0
+    return (float(np.sqrt(np.max(dq[0] ** 2 + dq[1] ** 2))), float(np.max(np.abs(dq[2]))))
+
+
+def _check_finite(arr: np.ndarray, what: str) -> None:
+    if not np.all(np.isfinite(arr)):
+        raise FloatingPointError(f"{what}: non-finite velocities; the integration blew up "
+                                 "(use a smaller integrator.dt or a stricter tolerance)")
+
+
+class Adaptive(Integrator):
+    """Heun-Euler pair with step control by displacement, rotation and local error.
+
+    Per step, with k1 = f(q_n) and a trial size h::
+
+        h <= min(dt_max, t_stop - t, h_next, d_max w / max|v1|, r_max / max|omega1|)
+        k2 = f(q_n + h k1),   q_{n+1} = q_n + (h/2)(k1 + k2)               (Heun, 2nd order)
+        err = (h/2) max( max|v2 - v1| / (rtol w),  max|omega2 - omega1| / rtol )
+
+    (err estimates the local error of the Euler step against Heun's, in units of the
+    tolerance ``rtol`` given in w for positions and rad for angles). The step is accepted iff
+    err <= 1 and the accepted update moves no agent by more than ``d_max w`` nor turns it by
+    more than ``r_max`` (``max_displacement``, ``max_rotation``); otherwise it is rejected
+    (counted in ``rejected_steps``; k1 stays valid) and retried with
+    h <- h max(SHRINK_MIN, SAFETY / sqrt(err)). After acceptance the next trial is
+    h_next = h min(GROW_MAX, SAFETY / sqrt(err)). Deterministic; ``h_next`` is part of the
+    checkpointed state. The initial trial step is ``dt``.
+    """
+
+    name = "adaptive"
+    #: safety factor of the step-size controller (standard value, Hairer-Norsett-Wanner II.4)
+    SAFETY = 0.9
+    #: largest growth / smallest shrink factor of the step per step
+    GROW_MAX = 2.0
+    SHRINK_MIN = 0.2
+    #: a step below this fraction of dt_max after rejections means the controller is stuck
+    H_MIN_FRACTION = 1e-9
+
+    def __init__(self, params: Params) -> None:
+        super().__init__(params)
+        self._stats["h_next"] = params.dt
+
+    def step(self, system, t: float, t_stop: float) -> float:
+        remaining = t_stop - t
+        if not remaining > 0.0:
+            raise ValueError(f"step from t={t!r} to t_stop={t_stop!r}: nothing to do")
+        p = self.params
+        w = system.width
+        s = system.state
+        q0 = np.stack([s.x, s.y, s.theta])
+        k1 = _copy3(system.rhs())
+        _check_finite(k1, "adaptive")
+        evals = 1
+        h = min(remaining, p.dt_max, self._stats["h_next"])
+        if s.n:
+            vmax = float(np.sqrt(np.max(k1[0] ** 2 + k1[1] ** 2)))
+            omax = float(np.max(np.abs(k1[2])))
+            if vmax > 0.0:
+                h = min(h, p.max_displacement * w / vmax)
+            if omax > 0.0:
+                h = min(h, p.max_rotation / omax)
+        while True:
+            if h < self.H_MIN_FRACTION * p.dt_max:
+                raise FloatingPointError(
+                    f"adaptive: step size underflow (h={h:.3g} at t={t:.6g}); the "
+                    "tolerances cannot be met (raise integrator.rtol)")
+            k2 = _copy3(system.rhs(*(q0 + h * k1)))
+            evals += 1
+            _check_finite(k2, "adaptive")
+            dk = k2 - k1
+            if s.n:
+                err = 0.5 * h * max(float(np.sqrt(np.max(dk[0] ** 2 + dk[1] ** 2))) / (p.rtol * w),
+                                    float(np.max(np.abs(dk[2]))) / p.rtol)
+            else:
+                err = 0.0
+            dq = 0.5 * h * (k1 + k2)
+            disp, rot = _step_extent(dq)
+            if (err <= 1.0 and disp <= p.max_displacement * w * (1 + STEP_COUNT_RTOL)
+                    and rot <= p.max_rotation * (1 + STEP_COUNT_RTOL)):
+                break
+            self._stats["rejected_steps"] += 1
+            shrink = self.SAFETY / math.sqrt(err) if err > 1.0 else 0.5
+            h *= max(self.SHRINK_MIN, min(shrink, 0.5))
+        s.x[:] = q0[0] + dq[0]
+        s.y[:] = q0[1] + dq[1]
+        s.theta[:] = q0[2] + dq[2]
+        grow = self.GROW_MAX if err <= (self.SAFETY / self.GROW_MAX) ** 2 else (
+            self.SAFETY / math.sqrt(err))
+        self._stats["h_next"] = h * max(1.0, grow) if err < 1.0 else h
+        self._record(h, disp, rot, evals)
+        return t_stop if h >= remaining * (1.0 - STEP_COUNT_RTOL) else t + h
+
+
+def rkc_coefficients(s: int, order: int) -> dict:
+    """Coefficients of the damped Runge-Kutta-Chebyshev method with ``s`` stages.
+
+    order 1 (damping eps = RKC1_DAMPING; Verwer, Hundsdorfer & Sommeijer 1990)::
+
+        w0 = 1 + eps/s^2, w1 = T_s(w0)/T_s'(w0), b_j = 1/T_j(w0)
+        Y1 = y + (w1 b1) h F(y)
+        Yj = mu_j Y_{j-1} + nu_j Y_{j-2} + mut_j h F(Y_{j-1}),
+        mu_j = 2 w0 b_j/b_{j-1}, nu_j = -b_j/b_{j-2}, mut_j = 2 w1 b_j/b_{j-1}
+
+    order 2 (eps = RKC2_DAMPING = 2/13; Sommeijer, Shampine & Verwer 1997, s >= 2)::
+
+        w1 = T_s'(w0)/T_s''(w0), b_j = T_j''(w0)/T_j'(w0)^2 (j >= 2), b_0 = b_1 = b_2
+        a_j = 1 - b_j T_j(w0);  Y1 = y + (b1 w1) h F(y)
+        Yj = (1 - mu_j - nu_j) y + mu_j Y_{j-1} + nu_j Y_{j-2} + mut_j h F(Y_{j-1})
+             + gt_j h F(y),  gt_j = -a_{j-1} mut_j
+
+    Stability (both): |R(z)| <= 1 on [-beta, 0], beta = (1 + w0) / w1
+    (~1.93 s^2 for order 1, ~0.65 s^2 for order 2).
+
+    Returns dict with arrays ``mu, nu, mut, gt`` (s + 1,) (index j = stage) and ``beta``.
+    """
+    if order == 2 and s < 2:
+        raise ValueError(f"rkc2 needs s >= 2 stages, got {s}")
+    if s < 1:
+        raise ValueError(f"rkc needs s >= 1 stages, got {s}")
+    eps = RKC1_DAMPING if order == 1 else RKC2_DAMPING
+    w0 = 1.0 + eps / (s * s)
+    T = np.zeros(s + 1)
+    dT = np.zeros(s + 1)
+    ddT = np.zeros(s + 1)
+    T[0], dT[0], ddT[0] = 1.0, 0.0, 0.0
+    T[1], dT[1], ddT[1] = w0, 1.0, 0.0
+    for j in range(2, s + 1):
+        T[j] = 2.0 * w0 * T[j - 1] - T[j - 2]
+        dT[j] = 2.0 * T[j - 1] + 2.0 * w0 * dT[j - 1] - dT[j - 2]
+        ddT[j] = 4.0 * dT[j - 1] + 2.0 * w0 * ddT[j - 1] - ddT[j - 2]
+    mu = np.zeros(s + 1)
+    nu = np.zeros(s + 1)
+    mut = np.zeros(s + 1)
+    gt = np.zeros(s + 1)
+    if order == 1:
+        w1 = T[s] / dT[s]
+        b = 1.0 / T
+        mut[1] = w1 * b[1]
+        for j in range(2, s + 1):
+            mu[j] = 2.0 * w0 * b[j] / b[j - 1]
+            nu[j] = -b[j] / b[j - 2]
+            mut[j] = 2.0 * w1 * b[j] / b[j - 1]
+    else:
+        w1 = dT[s] / ddT[s]
+        b = np.zeros(s + 1)
+        b[2:] = ddT[2:] / dT[2:] ** 2
+        b[0] = b[1] = b[2]
+        a = 1.0 - b * T
+        mut[1] = b[1] * w1
+        for j in range(2, s + 1):
+            mu[j] = 2.0 * w0 * b[j] / b[j - 1]
+            nu[j] = -b[j] / b[j - 2]
+            mut[j] = 2.0 * w1 * b[j] / b[j - 1]
+            gt[j] = -a[j - 1] * mut[j]
+    return {"mu": mu, "nu": nu, "mut": mut, "gt": gt, "beta": (1.0 + w0) / w1, "s": s}
+
+
+class _RKC(Integrator):
+    """Damped Runge-Kutta-Chebyshev with the fixed step ``dt`` (cut into equal steps per
+    segment as :class:`Euler`) and the number of stages s from a spectral bound:
+
+        s = smallest s >= s_min with beta(s) >= RHO_SAFETY * h * rho,
+
+    rho = :func:`spectral_bound` (block Gershgorin bound of the linearisation, no iteration),
+    refreshed every RHO_REFRESH_STEPS steps, when the number of agent slots changed by more
+    than RHO_REFRESH_GROWTH, or after a neighbour-list rebuild. If more than S_MAX stages
+    would be needed, the step is shortened (counted in ``step_cuts``). A step that turns an
+    agent by more than ROTATION_GUARD is rejected and halved (``rejected_steps``,
+    ``step_cuts``; a run fails loudly after MAX_REJECTIONS_PER_RUN of them). Stats: ``stages``
+    (total), ``stages_max``, ``rho_refreshes``, ``rho`` (last bound). Stable where the
+    linearisation's spectrum lies in [-beta, 0] (real, since M K is similar to the symmetric
+    M^{1/2} K M^{1/2}); then the contact energy does not increase for a quadratic energy.
+    """
+
+    order: ClassVar[int] = 1
+    #: margin on the spectral bound (nonlinearity between refreshes, geometric stiffness)
+    RHO_SAFETY = 1.2
+    #: refresh the bound at least every this many steps
+    RHO_REFRESH_STEPS = 10
+    #: ... or when the number of slots changed by more than this fraction
+    RHO_REFRESH_GROWTH = 0.02
+    #: largest number of stages (round-off of the Chebyshev recursion stays small below it)
+    S_MAX = 64
+    #: a run with more rotation-guard rejections than this fails (dt far too large)
+    MAX_REJECTIONS_PER_RUN = 100000
+
+    def __init__(self, params: Params) -> None:
+        super().__init__(params)
+        self._stats.update({"stages": 0.0, "stages_max": 0.0, "rho_refreshes": 0.0,
+                            "rho": -1.0, "rho_n": -1.0, "rho_age": 0.0, "rho_builds": -1.0,
+                            "step_cuts": 0.0})
+        self._coef: dict[int, dict] = {}
+        #: tests/benchmarks only: use exactly this many stages (stability not checked)
+        self.fixed_stages: int | None = None
+
+    def _coefficients(self, s: int) -> dict:
+        if s not in self._coef:
+            self._coef[s] = rkc_coefficients(s, self.order)
+        return self._coef[s]
+
+    def _rho(self, system) -> float:
+        st = self._stats
+        n = system.state.n
+        stale = (st["rho"] < 0.0 or st["rho_age"] >= self.RHO_REFRESH_STEPS
+                 or abs(n - st["rho_n"]) > self.RHO_REFRESH_GROWTH * max(st["rho_n"], 1.0)
+                 or system.nlist.n_builds != st["rho_builds"])
+        if stale:
+            rho = spectral_bound(system)
+            if not math.isfinite(rho):
+                raise FloatingPointError("rkc: non-finite spectral bound; the state blew up")
+            st.update(rho=rho, rho_n=float(n), rho_age=0.0,
+                      rho_builds=float(system.nlist.n_builds))
+            st["rho_refreshes"] += 1
+        st["rho_age"] += 1
+        return st["rho"]
+
+    def stages_for(self, z: float) -> int:
+        """Smallest admissible s with beta(s) >= z (z = safety h rho); S_MAX + 1 if none."""
+        s_min = self.order
+        s = max(s_min, math.ceil(math.sqrt(max(z, 0.0) / (1.9 if self.order == 1 else 0.6))))
+        while s > s_min and self._coefficients(s - 1)["beta"] >= z:
+            s -= 1
+        while s <= self.S_MAX and self._coefficients(s)["beta"] < z:
+            s += 1
+        return s
+
+    def step(self, system, t: float, t_stop: float) -> float:
+        remaining = t_stop - t
+        if not remaining > 0.0:
+            raise ValueError(f"step from t={t!r} to t_stop={t_stop!r}: nothing to do")
+        n_steps = max(1, math.ceil(remaining / self.params.dt * (1.0 - STEP_COUNT_RTOL)))
+        h = remaining / n_steps
+        cut = False
+        if self.fixed_stages is not None:
+            s = int(self.fixed_stages)
+        else:
+            rho = self._rho(system)
+            s = self.stages_for(self.RHO_SAFETY * h * rho)
+        if s > self.S_MAX:
+            s = self.S_MAX
+            h = self._coefficients(s)["beta"] / (self.RHO_SAFETY * rho)
+            cut = True
+            self._stats["step_cuts"] += 1
+        st = system.state
+        y0 = np.stack([st.x, st.y, st.theta])
+        f0 = _copy3(system.rhs())
+        _check_finite(f0, self.name)
+        evals = 1
+        while True:
+            c = self._coefficients(s)
+            y_prev2 = y0
+            y_prev = y0 + (c["mut"][1] * h) * f0
+            for j in range(2, s + 1):
+                fj = _copy3(system.rhs(*y_prev))
+                evals += 1
+                _check_finite(fj, self.name)
+                y_new = c["mu"][j] * y_prev + c["nu"][j] * y_prev2 + (c["mut"][j] * h) * fj
+                if self.order == 2:
+                    y_new += (1.0 - c["mu"][j] - c["nu"][j]) * y0 + (c["gt"][j] * h) * f0
+                y_prev2, y_prev = y_prev, y_new
+            disp, rot = _step_extent(y_prev - y0)
+            if rot <= ROTATION_GUARD:
+                break
+            # nonlinear failure (the linear bound does not see a contact that changes within
+            # the step): reject, halve the step, keep the stages for the new step
+            self._stats["rejected_steps"] += 1
+            if self._stats["rejected_steps"] > self.MAX_REJECTIONS_PER_RUN:
+                raise FloatingPointError(
+                    f"{self.name}: more than {self.MAX_REJECTIONS_PER_RUN} steps turned an "
+                    f"agent by > {ROTATION_GUARD} rad; use a smaller integrator.dt")
+            h *= 0.5
+            cut = True
+            self._stats["step_cuts"] += 1
+            if self.fixed_stages is None:
+                s = self.stages_for(self.RHO_SAFETY * h * self._stats["rho"])
+        st.x[:] = y_prev[0]
+        st.y[:] = y_prev[1]
+        st.theta[:] = y_prev[2]
+        self._stats["stages"] += s
+        self._stats["stages_max"] = max(self._stats["stages_max"], s)
+        self._record(h, disp, rot, evals)
+        if cut:
+            return t + h
+        return t_stop if n_steps == 1 else t + h
+
+
+class RKC1(_RKC):
+    """First-order damped RKC (see :class:`_RKC`, :func:`rkc_coefficients`)."""
+
+    name = "rkc1"
+    order = 1
+
+
+class RKC2(_RKC):
+    """Second-order RKC with damping 2/13 (see :class:`_RKC`, :func:`rkc_coefficients`)."""
+
+    name = "rkc2"
+    order = 2
 
 
 def make_integrator(params: Params) -> Integrator:

@@ -18,7 +18,7 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
 
 #: integrator names this simulator knows (see :mod:`microdomains.sim.integrators`)
-INTEGRATOR_NAMES = ("euler", "heun")
+INTEGRATOR_NAMES = ("euler", "heun", "adaptive", "rkc1", "rkc2")
 
 # config key (section, key) -> Params field
 _CONFIG_KEYS = {
