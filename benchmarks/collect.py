@@ -2,6 +2,7 @@
 
     python benchmarks/collect.py          # rewrite the README section
     python benchmarks/collect.py --check  # exit 1 if the README section is stale
+    python benchmarks/collect.py --html F # the same tables as one HTML page (for --report)
 
 The numbers in the README are therefore the ones the benchmark scripts wrote, never typed.
 """
@@ -42,10 +43,31 @@ def render(readme: str) -> str:
     return f"{head}{BEGIN}\n{section()}\n{END}{tail}"
 
 
+def write_html(path: Path) -> None:
+    """The tables as preformatted blocks of one HTML page (atomically)."""
+    import html
+    import os
+    import tempfile
+
+    body = "\n".join(f"<pre>{html.escape(block)}</pre>" for block in section().split("\n\n##"))
+    page = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>Benchmarks</title></head>"
+            f"<body><h1>microdomains benchmarks</h1>{body}</body></html>\n")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".part")
+    with os.fdopen(fd, "w") as fh:
+        fh.write(page)
+    os.chmod(tmp, 0o644)
+    os.replace(tmp, path)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--check", action="store_true", help="fail if README.md is stale")
+    ap.add_argument("--html", type=Path, help="write the tables as an HTML page instead")
     args = ap.parse_args(argv)
+    if args.html:
+        write_html(args.html)
+        return 0
     readme_path = ROOT / "README.md"
     readme = readme_path.read_text()
     new = render(readme)

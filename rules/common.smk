@@ -163,6 +163,16 @@ def movie_files():
             for c in MOVIE_CELLS]
 
 
+BENCHMARK_FIGURES = {
+    "wp_integrators": f"{workflow.basedir}/benchmarks/results/work_precision.json",
+    "wp_master": f"{workflow.basedir}/benchmarks/results/master.json",
+}
+BENCHMARK_TABLES = sorted(str(p) for p in (Path(workflow.basedir) / "benchmarks" / "results")
+                          .glob("*.md"))
+
+
 def all_targets():
     return ([f"{OUT}/figures/{f}.pdf" for f in FIGURES] + movie_files()
-            + [f"{OUT}/tables/fits.csv", f"{OUT}/tables/phase.csv"])
+            + [f"{OUT}/tables/fits.csv", f"{OUT}/tables/phase.csv",
+               f"{OUT}/benchmarks/tables.html"]
+            + [f"{OUT}/figures/{f}.pdf" for f in BENCHMARK_FIGURES])

@@ -20,7 +20,8 @@ def _dry(workdir, *args):
 
 def test_test_config_produces_every_output_with_provenance(workflow_run: Path):
     out = workflow_run / "results" / "test"
-    for name in ("fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "supp4", "supp5"):
+    for name in ("fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "supp4", "supp5",
+                 "wp_integrators", "wp_master"):
         for ext in ("pdf", "png"):
             f = out / "figures" / f"{name}.{ext}"
             assert f.stat().st_size > 1000, f
@@ -76,3 +77,16 @@ def test_editing_figure_code_reruns_no_simulation(workflow_run: Path):
             os.utime(path, ns=(st.st_atime_ns, st.st_mtime_ns))
         assert "simulate" not in counts and "analyse" not in counts, (path, counts)
         assert counts.get(expect, 0) >= 1, (path, counts)
+
+
+def test_report_has_every_figure_movie_and_the_benchmark_tables(workflow_run: Path):
+    report = workflow_run / "report.html"
+    proc = snakemake(workflow_run, "--report", str(report), "--configfile", str(TEST_CONFIG))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    html = report.read_text(errors="replace")
+    for name in ("fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "supp4", "supp5",
+                 "wp_integrators", "wp_master"):
+        assert f"{name}.pdf" in html, name
+    assert "P1_ad4_D10_rep0.gif" in html and "tables.html" in html
+    tables = (workflow_run / "results/test/benchmarks/tables.html").read_text()
+    assert "Contact kernels" in tables and "Work-precision" in tables

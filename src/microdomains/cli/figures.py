@@ -4,13 +4,19 @@ Draws one paper figure (PDF + PNG beside it) from the results of the run in ``--
 (``results/<run>/`` relative to the current directory, or ``--run-dir``), or a movie from one
 trajectory. A missing input stops with a message naming the file and the snakemake command
 that makes it (exit code 2).
+
+The work-precision figures ``wp_integrators`` and ``wp_master`` draw the committed benchmark
+results (``benchmarks/results/work_precision.json`` / ``master.json`` of the repository, or
+``--input FILE``); a missing file names the benchmark script that writes it.
 """
 
 from __future__ import annotations
 
 HELP = "draw a paper figure (PDF + PNG) or a movie from the workflow's results"
 
-NAMES = ("fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "supp4", "supp5", "movie")
+#: work-precision figures drawn from benchmark results (microdomains.figures.workprecision)
+WP_NAMES = ("wp_integrators", "wp_master")
+NAMES = ("fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "supp4", "supp5", *WP_NAMES, "movie")
 
 
 def add_arguments(parser) -> None:
@@ -22,6 +28,10 @@ def add_arguments(parser) -> None:
                              ".gif or .mp4 for movies")
     parser.add_argument("--traj", help="movie: the trajectory file (traj.nc) to animate")
     parser.add_argument("--run-dir", help="results directory (default results/<run>)")
+    parser.add_argument("--input",
+                        help="wp_integrators / wp_master: the benchmark json to draw (default: "
+                             "the repository's benchmarks/results/work_precision.json / "
+                             "master.json)")
     parser.add_argument("--fps", type=float, default=None,
                         help="movie: frames per second (default 4)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -41,6 +51,16 @@ def run(args) -> int:
         path = write_movie(args.traj, args.out, fps=args.fps or DEFAULT_FPS, quiet=args.quiet)
         print(f"wrote {path}", file=sys.stderr)
         return 0
+    if args.name in WP_NAMES:
+        from ..figures import workprecision
+
+        paths = workprecision.render(args.name, args.out, input=args.input)
+        for p in paths:
+            print(f"wrote {p}", file=sys.stderr)
+        return 0
+    if args.input:
+        raise ValueError(f"--input is only for {' / '.join(WP_NAMES)}; figure {args.name} "
+                         "reads the run's results (see --run-dir)")
     from ..figures import render
 
     paths = render(args.name, config, args.out, run_dir=args.run_dir)
