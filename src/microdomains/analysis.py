@@ -622,25 +622,11 @@ def open_stats(path, *, fmt: str = STATS_FORMAT):
     Raises FileNotFoundError (with the command that makes it) or ValueError naming the file
     and what is wrong (unreadable/truncated, foreign format, missing variables/attributes).
     """
-    import xarray as xr
+    from .provenance import load_netcdf
 
     path = str(path)
-    if not os.path.exists(path):
-        raise FileNotFoundError(
-            f"statistics file {path!r} does not exist; make it with "
-            f"'python -m microdomains analyse TRAJ --config FILE --out {path}'"
-        )
-    try:
-        with xr.open_dataset(path, engine="netcdf4") as ds:
-            ds.load()
-    except Exception as exc:  # netCDF4 raises OSError/RuntimeError on truncated files
-        raise ValueError(
-            f"{path!r} is not a readable netCDF file ({type(exc).__name__}: {exc}); it may be "
-            "truncated: delete it and rerun its analysis"
-        ) from exc
-    if ds.attrs.get("format") != fmt:
-        raise ValueError(f"{path!r} is not a {fmt} file (attribute format="
-                         f"{ds.attrs.get('format')!r}, expected {fmt!r})")
+    ds = load_netcdf(path, fmt=fmt, what=f"{fmt} file", rerun="analysis",
+                     make=f"'python -m microdomains analyse TRAJ --config FILE --out {path}'")
     if fmt == STATS_FORMAT:
         missing = [v for v in STATS_REQUIRED_VARS if v not in ds.variables]
         if missing:

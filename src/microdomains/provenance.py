@@ -8,6 +8,8 @@ Contract
   ``os.replace``) only when the block finishes without an exception, so a failed job never
   leaves a file that looks complete.
 - :func:`check_writable` fails before any work when the output directory cannot be written.
+- :func:`load_netcdf` reads a whole netCDF file of a given ``format`` attribute, or fails with
+  an error naming the file, what is wrong and the command that makes it.
 """
 
 from __future__ import annotations
@@ -111,3 +113,42 @@ def write_netcdf(ds, path: str | os.PathLike, *, encoding: dict | None = None) -
     with atomic_path(path) as tmp:
         ds.to_netcdf(tmp, engine="netcdf4", format="NETCDF4", encoding=enc)
     return path
+
+
+def load_netcdf(path: str | os.PathLike, *, fmt: str, what: str, make: str, rerun: str):
+    """Load a netCDF file written by this package and check its ``format`` attribute.
+
+    Parameters
+    ----------
+    path : the file
+    fmt : expected value of the global attribute ``format``
+    what : what the file is, for messages (``"microdomains trajectory"``)
+    make : how to make it, quoted as it should appear in the missing-file message
+    rerun : the step to rerun when it is unreadable (``"simulation"``, ``"analysis"``)
+
+    Raises
+    ------
+    FileNotFoundError
+        The file does not exist (with ``make``).
+    ValueError
+        Unreadable or truncated, or of another format.
+    """
+    import xarray as xr
+
+    path = str(path)
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"{what} {path!r} does not exist; make it with {make}")
+    try:
+        with xr.open_dataset(path, engine="netcdf4") as ds:
+            ds.load()
+    except Exception as exc:  # netCDF4 raises OSError/RuntimeError on truncated files
+        raise ValueError(
+            f"{path!r} is not a readable netCDF file ({type(exc).__name__}: {exc}); "
+            f"it may be truncated: delete it and rerun its {rerun}"
+        ) from exc
+    if ds.attrs.get("format") != fmt:
+        raise ValueError(
+            f"{path!r} is not a {what} (attribute format="
+            f"{ds.attrs.get('format')!r}, expected {fmt!r})"
+        )
+    return ds

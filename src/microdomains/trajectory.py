@@ -171,28 +171,13 @@ def open_trajectory(path: str | os.PathLike) -> Trajectory:
         The file is not a readable netCDF trajectory, or variables/attributes are missing, or
         the ragged ``count`` does not add up to the ``agent`` dimension.
     """
-    import xarray as xr
+    from .provenance import load_netcdf
 
     path = str(path)
-    if not os.path.exists(path):
-        raise FileNotFoundError(
-            f"trajectory {path!r} does not exist; make it with "
-            f"'python -m microdomains simulate ... --out {path}'"
-            " or the workflow target of that path"
-        )
-    try:
-        with xr.open_dataset(path, engine="netcdf4") as ds:
-            ds.load()
-    except Exception as exc:  # netCDF4 raises OSError/RuntimeError on truncated files
-        raise ValueError(
-            f"{path!r} is not a readable netCDF file ({type(exc).__name__}: {exc}); "
-            "it may be truncated: delete it and rerun its simulation"
-        ) from exc
-    if ds.attrs.get("format") != FORMAT_NAME:
-        raise ValueError(
-            f"{path!r} is not a microdomains trajectory (attribute format="
-            f"{ds.attrs.get('format')!r}, expected {FORMAT_NAME!r})"
-        )
+    ds = load_netcdf(
+        path, fmt=FORMAT_NAME, what="microdomains trajectory", rerun="simulation",
+        make=f"'python -m microdomains simulate ... --out {path}' or the workflow target '{path}'",
+    )
     missing = [v for v in ("time", "count", *AGENT_VARS) if v not in ds.variables]
     if missing:
         raise ValueError(f"trajectory {path!r} lacks variables {missing}")
