@@ -189,6 +189,13 @@ def test_cli_writes_trajectory_and_reports_bad_input(tmp_path, capsys):
     assert main([*args[:4], "3", *args[5:]]) == 2  # --P 3
     err = capsys.readouterr().err
     assert "P=3.0 is out of range" in err and "[0, 2]" in err
+    # the config file itself is validated against the schema before any work
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({"simulation": {"t_end": -1, "snapshot_evry": 1}}))
+    assert main(["simulate", "--config", str(bad), "--out", str(tmp_path / "x.nc")]) == 2
+    err = capsys.readouterr().err
+    assert "simulation.t_end' = -1" in err and "snapshot_evry" in err
+    assert not (tmp_path / "x.nc").exists()
 
 
 @pytest.mark.slow

@@ -21,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--domain", type=float, help="disk diameter D > 0")
     parser.add_argument("--seed", type=int, help="random seed (integer >= 0)")
     parser.add_argument("--t-end", dest="t_end", type=float,
-                        help="simulated time (default: simulation.t_end of the config, else 20)")
+                        help="simulated time (default: simulation.t_end of the config)")
     parser.add_argument("--out", required=True, metavar="FILE", help="output trajectory (.nc)")
     parser.add_argument("--checkpoint", metavar="FILE",
                         help="checkpoint file (default: <out>.ckpt); resumed if present")
@@ -34,24 +34,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        help="no progress bar")
 
 
-_SIM_DEFAULTS = {"t_end": 20.0, "snapshot_every": 0.5, "checkpoint_minutes": 5.0,
-                 "threads": None}
-
-
 def load_config(path: str | None) -> dict:
-    """The run config as a dict ({} without a file); a missing file is a clear error."""
-    if path is None:
-        return {}
-    import yaml
+    """The run config validated against config/schema.yaml, defaults filled (the schema's
+    defaults without a file); a missing file or a bad value is a clear error."""
+    from ..workflow import load_config as load_validated
+    from ..workflow import validate_config
 
+    if path is None:
+        return validate_config({})
     try:
-        with open(path) as fh:
-            cfg = yaml.safe_load(fh) or {}
+        return load_validated(path)
     except FileNotFoundError:
         raise FileNotFoundError(f"--config {path!r} does not exist") from None
-    if not isinstance(cfg, dict):
-        raise ValueError(f"--config {path!r} must hold a mapping, got {type(cfg).__name__}")
-    return cfg
 
 
 def run(args: argparse.Namespace) -> int:
@@ -60,11 +54,7 @@ def run(args: argparse.Namespace) -> int:
     from ..sim import Params, simulate
 
     cfg = load_config(args.config)
-    sim_cfg = {**_SIM_DEFAULTS, **(cfg.get("simulation") or {})}
-    unknown = set(sim_cfg) - set(_SIM_DEFAULTS)
-    if unknown:
-        raise ValueError(f"unknown config keys simulation.{sorted(unknown)}; allowed: "
-                         f"{sorted(_SIM_DEFAULTS)}")
+    sim_cfg = cfg["simulation"]
     params = Params.from_config(cfg, P=args.P, a_d=args.a_d, domain=args.domain, seed=args.seed)
     t_end = args.t_end if args.t_end is not None else sim_cfg["t_end"]
     threads = args.threads if args.threads is not None else sim_cfg["threads"]
