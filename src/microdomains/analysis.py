@@ -791,24 +791,28 @@ FIT_COLUMNS = ("P", "a_d", "domain", "n_replicates", "c1", "c1_se", "gamma1", "g
                "chi2_red", "fit_flag", "degenerate", "flag_names")
 
 
+def _cells_with_data(grid):
+    """(P, a_d, domain, cell view) for every grid cell that has at least one replicate."""
+    for P in grid["P"].values:
+        for a in grid["a_d"].values:
+            for d in grid["domain"].values:
+                g = grid.sel(P=P, a_d=a, domain=d)
+                if int(g["n_replicates"]) > 0:
+                    yield float(P), float(a), float(d), g
+
+
 def phase_table(grid):
     """Phase diagram table (one row per P, a_d, domain with data): :data:`PHASE_COLUMNS`."""
     import pandas as pd
 
     rows = []
-    for P in grid["P"].values:
-        for a in grid["a_d"].values:
-            for d in grid["domain"].values:
-                g = grid.sel(P=P, a_d=a, domain=d)
-                if int(g["n_replicates"]) == 0:
-                    continue
-                rows.append((float(P), float(a), float(d), int(g["n_replicates"]),
-                             float(g["tail_weight_pooled"]), float(g["tail_weight_pooled_se"]),
-                             st.TailFlag(int(g["tail_weight_pooled_flag"])).name.lower(),
-                             float(g["mean_size_pooled"]), float(g["mean_size_pooled_se"]),
-                             float(g["aw_mean_size_pooled"]),
-                             float(g["aw_mean_size_pooled_se"]),
-                             int(g["n_clusters_total"].sum())))
+    for P, a, d, g in _cells_with_data(grid):
+        rows.append((P, a, d, int(g["n_replicates"]),
+                     float(g["tail_weight_pooled"]), float(g["tail_weight_pooled_se"]),
+                     st.TailFlag(int(g["tail_weight_pooled_flag"])).name.lower(),
+                     float(g["mean_size_pooled"]), float(g["mean_size_pooled_se"]),
+                     float(g["aw_mean_size_pooled"]), float(g["aw_mean_size_pooled_se"]),
+                     int(g["n_clusters_total"].sum())))
     return pd.DataFrame(rows, columns=list(PHASE_COLUMNS))
 
 
@@ -818,20 +822,15 @@ def fit_table(grid):
     import pandas as pd
 
     rows = []
-    for P in grid["P"].values:
-        for a in grid["a_d"].values:
-            for d in grid["domain"].values:
-                g = grid.sel(P=P, a_d=a, domain=d)
-                if int(g["n_replicates"]) == 0:
-                    continue
-                v, se = g["fit_pooled_value"].values, g["fit_pooled_se"].values
-                flag = st.FitFlag(int(g["fit_pooled_flag"]))
-                names = "|".join(f.name.lower() for f in st.FitFlag if f.value and f & flag)
-                rows.append((float(P), float(a), float(d), int(g["n_replicates"]),
-                             v[0], se[0], v[1], se[1], v[2], se[2], v[3], se[3],
-                             float(g["fit_pooled_s_min"]), float(g["fit_pooled_s_max"]),
-                             int(g["fit_pooled_n_points"]), float(g["fit_pooled_chi2_red"]),
-                             int(flag), bool(flag & st.FIT_DEGENERATE), names or "ok"))
+    for P, a, d, g in _cells_with_data(grid):
+        v, se = g["fit_pooled_value"].values, g["fit_pooled_se"].values
+        flag = st.FitFlag(int(g["fit_pooled_flag"]))
+        names = "|".join(f.name.lower() for f in st.FitFlag if f.value and f & flag)
+        rows.append((P, a, d, int(g["n_replicates"]),
+                     v[0], se[0], v[1], se[1], v[2], se[2], v[3], se[3],
+                     float(g["fit_pooled_s_min"]), float(g["fit_pooled_s_max"]),
+                     int(g["fit_pooled_n_points"]), float(g["fit_pooled_chi2_red"]),
+                     int(flag), bool(flag & st.FIT_DEGENERATE), names or "ok"))
     return pd.DataFrame(rows, columns=list(FIT_COLUMNS))
 
 

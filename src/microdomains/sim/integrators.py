@@ -50,6 +50,20 @@ RKC2_DAMPING = 2.0 / 13.0
 INTEGRATORS: dict[str, type[Integrator]] = {}
 
 
+def _remaining(t: float, t_stop: float) -> float:
+    """Time left in the segment [t, t_stop]; an empty segment is a caller error."""
+    remaining = t_stop - t
+    if not remaining > 0.0:
+        raise ValueError(f"step from t={t!r} to t_stop={t_stop!r}: nothing to do")
+    return remaining
+
+
+def _equal_steps(remaining: float, dt: float) -> tuple[int, float]:
+    """Cut a segment into ``n`` equal steps ``h <= dt`` (so snapshots fall on step ends)."""
+    n = max(1, math.ceil(remaining / dt * (1.0 - STEP_COUNT_RTOL)))
+    return n, remaining / n
+
+
 @njit
 def _euler_update(x, y, theta, vx, vy, om, h):
     """q += h * v in place; returns (max |dr|, max |dtheta|) of this step."""
@@ -121,11 +135,7 @@ class Euler(Integrator):
     name = "euler"
 
     def step(self, system, t: float, t_stop: float) -> float:
-        remaining = t_stop - t
-        if not remaining > 0.0:
-            raise ValueError(f"step from t={t!r} to t_stop={t_stop!r}: nothing to do")
-        n = max(1, math.ceil(remaining / self.params.dt * (1.0 - STEP_COUNT_RTOL)))
-        h = remaining / n
+        n, h = _equal_steps(_remaining(t, t_stop), self.params.dt)
         vx, vy, om, _ = system.rhs()
         s = system.state
         disp, rot = _euler_update(s.x, s.y, s.theta, vx, vy, om, h)
@@ -146,11 +156,7 @@ class Heun(Integrator):
     name = "heun"
 
     def step(self, system, t: float, t_stop: float) -> float:
-        remaining = t_stop - t
-        if not remaining > 0.0:
-            raise ValueError(f"step from t={t!r} to t_stop={t_stop!r}: nothing to do")
-        n = max(1, math.ceil(remaining / self.params.dt * (1.0 - STEP_COUNT_RTOL)))
-        h = remaining / n
+        n, h = _equal_steps(_remaining(t, t_stop), self.params.dt)
         s = system.state
         q0 = (s.x.copy(), s.y.copy(), s.theta.copy())
         k1 = [a.copy() for a in system.rhs()[:3]]
@@ -345,9 +351,7 @@ class Adaptive(Integrator):
         self._stats["h_next"] = params.dt
 
     def step(self, system, t: float, t_stop: float) -> float:
-        remaining = t_stop - t
-        if not remaining > 0.0:
-            raise ValueError(f"step from t={t!r} to t_stop={t_stop!r}: nothing to do")
+        remaining = _remaining(t, t_stop)
         p = self.params
         w = system.width
         s = system.state
@@ -529,11 +533,8 @@ class _RKC(Integrator):
         return s
 
     def step(self, system, t: float, t_stop: float) -> float:
-        remaining = t_stop - t
-        if not remaining > 0.0:
-            raise ValueError(f"step from t={t!r} to t_stop={t_stop!r}: nothing to do")
-        n_steps = max(1, math.ceil(remaining / self.params.dt * (1.0 - STEP_COUNT_RTOL)))
-        h = remaining / n_steps
+        remaining = _remaining(t, t_stop)
+        n_steps, h = _equal_steps(remaining, self.params.dt)
         cut = False
         if self.fixed_stages is not None:
             s = int(self.fixed_stages)
