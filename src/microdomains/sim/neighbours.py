@@ -74,6 +74,21 @@ def boxes_overlap(dx, dy, uax, uay, la, ubx, uby, lb, w):
     return True
 
 
+
+@njit
+def _half_shell(c, ncx, ncy, cell_start):
+    """Candidate ranges (positions in cell-key order) of the half shell of cell ``c``:
+    range 1 = rest of its own cell and the cell above (contiguous in key order, from p + 1 to
+    ``hi1``), range 2 = the three cells of the next column, rows cy-1..cy+1 (``lo2:hi2``)."""
+    cx = c // ncy
+    cy = c - cx * ncy
+    hi1 = cell_start[c + 2] if cy + 1 < ncy else cell_start[c + 1]
+    lo2 = hi2 = 0
+    if cx + 1 < ncx:
+        lo2 = cell_start[(cx + 1) * ncy + max(cy - 1, 0)]
+        hi2 = cell_start[(cx + 1) * ncy + min(cy + 1, ncy - 1) + 1]
+    return hi1, lo2, hi2
+
 @njit_parallel
 def _build(x, y, length, alive, w, skin):
     """Cell list + half Verlet list of the alive agents.
@@ -135,18 +150,7 @@ def _build(x, y, length, alive, w, skin):
         py[p] = y[i]
     counts = np.zeros(m + 1, np.int64)
     for p in prange(m):
-        c = pos_key[p]
-        cx = c // ncy
-        cy = c - cx * ncy
-        # range 1: rest of own cell and the cell above (contiguous in key order)
-        hi1 = cell_start[c + 2] if cy + 1 < ncy else cell_start[c + 1]
-        # range 2: the three cells of the next column, rows cy-1..cy+1
-        lo2 = hi2 = 0
-        if cx + 1 < ncx:
-            k0 = (cx + 1) * ncy + max(cy - 1, 0)
-            k1 = (cx + 1) * ncy + min(cy + 1, ncy - 1)
-            lo2 = cell_start[k0]
-            hi2 = cell_start[k1 + 1]
+        hi1, lo2, hi2 = _half_shell(pos_key[p], ncx, ncy, cell_start)
         cnt = 0
         for q in range(p + 1, hi1):
             dx = px[q] - px[p]
@@ -166,16 +170,7 @@ def _build(x, y, length, alive, w, skin):
     start = counts
     nbr = np.empty(start[m], np.int64)
     for p in prange(m):
-        c = pos_key[p]
-        cx = c // ncy
-        cy = c - cx * ncy
-        hi1 = cell_start[c + 2] if cy + 1 < ncy else cell_start[c + 1]
-        lo2 = hi2 = 0
-        if cx + 1 < ncx:
-            k0 = (cx + 1) * ncy + max(cy - 1, 0)
-            k1 = (cx + 1) * ncy + min(cy + 1, ncy - 1)
-            lo2 = cell_start[k0]
-            hi2 = cell_start[k1 + 1]
+        hi1, lo2, hi2 = _half_shell(pos_key[p], ncx, ncy, cell_start)
         k = start[p]
         for q in range(p + 1, hi1):
             dx = px[q] - px[p]
