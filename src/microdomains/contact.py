@@ -37,7 +37,9 @@ Algorithm (Box2D v3 style, everything in a's body frame to limit round-off)
    zero-length edges kept so the segment's tips are separating axes too).
 2. SAT: for each face of a, the least separation of b's vertices along its normal, and vice
    versa. s = the largest. The reference face is a's best face unless b's is better by more
-   than ``TIE_BIAS`` (deterministic choice at ties such as exactly parallel faces).
+   than ``TIE_BIAS`` (deterministic choice at ties such as exactly parallel faces). Both cores
+   are centrally symmetric, so antiparallel faces i and i + n/2 share one support evaluation
+   (the scalar path evaluates n/2 axes per polygon; same values bitwise).
 3. s > 0 (cores apart): the exact core distance d is the smallest segment-segment distance
    between the reference face and the incident polygon's (non-degenerate) edges at its support
    vertex (the optimum of the concave support-gap function lies next to the best face normal).
@@ -53,7 +55,8 @@ Algorithm (Box2D v3 style, everything in a's body frame to limit round-off)
    both 45-degree flanks tie. Instead every face c of either polygon with s_c > s - omega (and
    normal within 120 degrees of the best, ``BLEND_COS_MIN``) gets the weight
    u_c = (1 - (s - s_c) / omega)^2 (C1; = 1 at the best axis, = 0 at the window's edge),
-   W_c = u_c / sum u. Its manifold M_c (step 4 with face c as reference) is computed, and
+   W_c = u_c / sum u (the face separations are those of step 2, not recomputed). Its
+   manifold M_c (step 4 with face c as reference) is computed, and
 
    - normal n = normalise(sum_c W_c n_c);
    - separation: unchanged, the exact SAT depth s - 2 r_c (continuous: a max of continuous
@@ -134,6 +137,10 @@ BLEND_COS_MIN = -0.5
 BLEND_MIN_NORM = 0.25
 
 _INV_SQRT2 = 1.0 / math.sqrt(2.0)
+#: numba IR inlining for the small helpers on the hot path: LLVM leaves them as calls (long
+#: argument lists, tuple returns), which cost 10-25 % of a pair evaluation (benchmarks/
+#: bench_contact.py); the large bodies (_contact_poly, _blend_poly, _blend_face) stay calls
+_INLINE = "always"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -148,7 +155,7 @@ def _clamp01(x):
     return x
 
 
-@njit
+@njit(inline=_INLINE)
 def _segment_closest(p1x, p1y, q1x, q1y, p2x, p2y, q2x, q2y, eps2):
     """Closest points of segments [p1, q1] and [p2, q2] (Ericson, Real-Time Collision, 5.1.9).
 
@@ -243,7 +250,7 @@ def _edge_len2(vx, vy, o, n, e):
 # ---------------------------------------------------------------------------------------------
 # manifold from a chosen reference face (shared by the general and the rod path)
 # ---------------------------------------------------------------------------------------------
-@njit
+@njit(inline=_INLINE)
 def _clip(v1x, v1y, v2x, v2y, mx, my, w1x, w1y, w2x, w2y, reach, len_eps):
     """Clip the incident edge [w1, w2] to the side planes of the reference face [v1, v2].
 
@@ -317,32 +324,26 @@ def _blend_weight(s1, s, window):
 
 @njit
 def _slot_add(acc, wt, k, p0x, p0y, d0, p1x, p1y, d1, tx, ty):
-    """Add manifold (k points) with weight wt to the slots acc = [g, g x, g y] (low, high).
+    """acc plus manifold (k points) with weight wt; acc = (g, g x, g y) (low, high slot).
 
     g = wt * delta^{3/2}; two points are ordered along the tangent (tx, ty); a single point
-    goes half to each slot.
+    goes half to each slot. acc is a 6-tuple (no scratch array: the blend allocates nothing).
     """
     if k == 0:
-        return
+        return acc
     if k == 1:
         g = 0.5 * wt * d0 * math.sqrt(d0)
-        acc[0] += g
-        acc[1] += g * p0x
-        acc[2] += g * p0y
-        acc[3] += g
-        acc[4] += g * p0x
-        acc[5] += g * p0y
-        return
+        return (acc[0] + g, acc[1] + g * p0x, acc[2] + g * p0y,
+                acc[3] + g, acc[4] + g * p0x, acc[5] + g * p0y)
     if tx * p0x + ty * p0y > tx * p1x + ty * p1y:
         p0x, p0y, d0, p1x, p1y, d1 = p1x, p1y, d1, p0x, p0y, d0
-    g = wt * d0 * math.sqrt(d0)
-    acc[0] += g
-    acc[1] += g * p0x
-    acc[2] += g * p0y
-    g = wt * d1 * math.sqrt(d1)
-    acc[3] += g
-    acc[4] += g * p1x
-    acc[5] += g * p1y
+    g0 = wt * d0 * math.sqrt(d0)
+    g1 = wt * d1 * math.sqrt(d1)
+    return (acc[0] + g0, acc[1] + g0 * p0x, acc[2] + g0 * p0y,
+            acc[3] + g1, acc[4] + g1 * p1x, acc[5] + g1 * p1y)
+
+
+_SLOTS0 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 @njit
@@ -362,7 +363,9 @@ def _slot_finish(acc, separation, nx, ny, len_eps):
     p0y = acc[2] / glo
     p1x = acc[4] / ghi
     p1y = acc[5] / ghi
-    if math.hypot(p1x - p0x, p1y - p0y) <= len_eps:
+    ex = p1x - p0x
+    ey = p1y - p0y
+    if ex * ex + ey * ey <= len_eps * len_eps:
         g = glo + ghi
         return 1, separation, nx, ny, (acc[1] + acc[4]) / g, (acc[2] + acc[5]) / g, \
             math.pow(g, 2.0 / 3.0), 0.0, 0.0, 0.0
@@ -555,11 +558,11 @@ def _contact_local(P, w, dx, dy, cs, sn, La, Lb, buf):
                         sx += u * cx
                         sy += u * cy
                         cnt += 1
-        if window > 0.0 and cnt >= 2 and math.hypot(sx, sy) >= BLEND_MIN_NORM * su:
-            h = math.hypot(sx, sy)
+        h = math.sqrt(sx * sx + sy * sy)  # |sum| <= sum u: no overflow, no hypot needed
+        if window > 0.0 and cnt >= 2 and h >= BLEND_MIN_NORM * su:
             bnx = sx / h
             bny = sy / h
-            acc = np.zeros(6)
+            acc = _SLOTS0
             for side in range(2):
                 oA, nA, oB, nB, sg = (0, na, M, nb, 1.0) if side == 0 else (M, nb, 0, na, -1.0)
                 for i in range(nA):
@@ -573,7 +576,8 @@ def _contact_local(P, w, dx, dy, cs, sn, La, Lb, buf):
                             k, p0x, p0y, d0, p1x, p1y, d1 = _face_manifold_arr(
                                 vx, vy, nx, ny, oA, nA, i, oB, nB, reach, len_eps
                             )
-                            _slot_add(acc, wt, k, p0x, p0y, d0, p1x, p1y, d1, -bny, bnx)
+                            acc = _slot_add(acc, wt, k, p0x, p0y, d0, p1x, p1y, d1, -bny,
+                                            bnx)
             return _slot_finish(acc, separation, bnx, bny, len_eps)
 
     k, p0x, p0y, d0, p1x, p1y, d1 = _face_manifold_arr(
@@ -663,10 +667,21 @@ def _vert(hexa, a, b, c, cs, sn, tx, ty, i):
 
 
 @njit
-def _sat_face(hA, aA, bA, cA, csA, snA, txA, tyA, i, hB, aB, bB, cB, csB, snB, txB, tyB):
-    """Separation of B from face i of A: n_i . (t_B - t_A) - offset_i - h_B(-n_i).
+def _face_normal(hA, csA, snA, i):
+    """Outward unit normal of face i of A in the common frame ((csA, snA) = A's orientation)."""
+    bx, by = _bnormal(hA, i)
+    return csA * bx - snA * by, snA * bx + csA * by
 
-    Returns (sep, mx, my) with (mx, my) the face's outward unit normal in the common frame.
+
+@njit
+def _sat_axis(hA, aA, bA, cA, csA, snA, txA, tyA, i, hB, aB, bB, cB, csB, snB, txB, tyB):
+    """Separations of B from face i of A and from its antiparallel twin, face i + n/2.
+
+    Face i: n_i . (t_B - t_A) - offset_i - h_B(-n_i). Both cores are centrally symmetric
+    (v_{i + n/2} = -v_i, n_{i + n/2} = -n_i), so the twin has the same offset and
+    h_B(n_i) = h_B(-n_i): sep_twin = -n_i . (t_B - t_A) - offset_i - h_B(-n_i). One support
+    evaluation per pair of faces; both values are bitwise those of the face-by-face formula
+    (negation is exact).
     """
     bx, by = _bnormal(hA, i)
     qx, qy = _bvert(hA, aA, bA, cA, i)
@@ -674,12 +689,28 @@ def _sat_face(hA, aA, bA, cA, csA, snA, txA, tyA, i, hB, aB, bB, cB, csB, snB, t
     mx = csA * bx - snA * by
     my = snA * bx + csA * by
     hb = _bsupport(hB, aB, bB, cB, csB * mx + snB * my, -snB * mx + csB * my)
-    return mx * (txB - txA) + my * (tyB - tyA) - off - hb, mx, my
+    p = mx * (txB - txA) + my * (tyB - tyA)
+    return p - off - hb, -p - off - hb
+
+
+@njit(inline=_INLINE)
+def _sat_faces(hA, aA, bA, cA, csA, snA, txA, tyA, hB, aB, bB, cB, csB, snB, txB, tyB):
+    """Separations of B from every face of A in layout order: a 6-tuple (rectangles: faces
+    0..3, padded with -inf, which never wins a max)."""
+    f0, f0t = _sat_axis(hA, aA, bA, cA, csA, snA, txA, tyA, 0, hB, aB, bB, cB, csB, snB, txB,
+                        tyB)
+    f1, f1t = _sat_axis(hA, aA, bA, cA, csA, snA, txA, tyA, 1, hB, aB, bB, cB, csB, snB, txB,
+                        tyB)
+    if hA:
+        f2, f2t = _sat_axis(hA, aA, bA, cA, csA, snA, txA, tyA, 2, hB, aB, bB, cB, csB, snB,
+                            txB, tyB)
+        return (f0, f1, f2, f0t, f1t, f2t)
+    return (f0, f1, f0t, f1t, -np.inf, -np.inf)
 
 
 @njit
-def _sat(hA, aA, bA, cA, csA, snA, txA, tyA, nA, hB, aB, bB, cB, csB, snB, txB, tyB):
-    """max over faces i of A of :func:`_sat_face`; first face wins ties.
+def _sat_best(seps):
+    """max over the faces of :func:`_sat_faces`; first face wins ties.
 
     Returns (sep, i, second): ``second`` = the second largest face separation (for the
     blend's quick exclusion).
@@ -687,9 +718,8 @@ def _sat(hA, aA, bA, cA, csA, snA, txA, tyA, nA, hB, aB, bB, cB, csB, snB, txB, 
     best = -np.inf
     second = -np.inf
     bi = 0
-    for i in range(nA):
-        sep, _, _ = _sat_face(hA, aA, bA, cA, csA, snA, txA, tyA, i, hB, aB, bB, cB, csB, snB,
-                              txB, tyB)
+    for i in range(6):
+        sep = seps[i]
         if sep > best:
             second = best
             best = sep
@@ -712,21 +742,35 @@ def _edge_zero(hexa, a, b, c, e, eps):
 
 
 @njit
+def _incident_face(hexa, bx, by):
+    """Face whose body-frame normal is the most anti-parallel to (bx, by); first face wins
+    ties. Antiparallel twins (faces j, j + n/2) have opposite dot products (exactly)."""
+    q0x, q0y = _bnormal(hexa, 0)
+    q1x, q1y = _bnormal(hexa, 1)
+    d0 = bx * q0x + by * q0y
+    d1 = bx * q1x + by * q1y
+    if hexa:
+        q2x, q2y = _bnormal(hexa, 2)
+        d2 = bx * q2x + by * q2y
+        dots = (d0, d1, d2, -d0, -d1, -d2)
+    else:
+        dots = (d0, d1, -d0, -d1, np.inf, np.inf)
+    dmin = np.inf
+    inc = 0
+    for j in range(6):
+        if dots[j] < dmin:
+            dmin = dots[j]
+            inc = j
+    return inc
+
+
+@njit(inline=_INLINE)
 def _face_manifold_poly(v1x, v1y, v2x, v2y, mx, my, hI, aI, bI, cI, csI, snI, txI, tyI, n,
                         reach, len_eps):
     """Step 4 (scalar version): clip the incident polygon's face to the reference face
     [v1, v2] with outward normal m. Returns (k, p0x, p0y, d0, p1x, p1y, d1)."""
     # incident face: most anti-parallel normal of the other polygon (in its body frame)
-    bx = csI * mx + snI * my
-    by = -snI * mx + csI * my
-    dmin = np.inf
-    inc = 0
-    for j in range(n):
-        qx, qy = _bnormal(hI, j)
-        dd = bx * qx + by * qy
-        if dd < dmin:
-            dmin = dd
-            inc = j
+    inc = _incident_face(hI, csI * mx + snI * my, -snI * mx + csI * my)
     w1x, w1y = _vert(hI, aI, bI, cI, csI, snI, txI, tyI, inc)
     w2x, w2y = _vert(hI, aI, bI, cI, csI, snI, txI, tyI, (inc + 1) % n)
     k, p0x, p0y, d0, p1x, p1y, d1, ok = _clip(
@@ -747,76 +791,102 @@ def _face_manifold_poly(v1x, v1y, v2x, v2y, mx, my, hI, aI, bI, cI, csI, snI, tx
     return 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
 
 
+@njit(inline=_INLINE)
+def _blend_axis(side, i, sep_core, window, fa, fb, ha, hb, cs, sn, n1x, n1y):
+    """(u, cx, cy): blend weight of face i of a (side 0) or of b (side 1) and its normal
+    oriented from a to b; u = 0 outside the window or more than 120 degrees from the best
+    axis n1 (the normal is then not needed: faces far outside the window skip it)."""
+    sc = fa[i] if side == 0 else fb[i]
+    if sep_core - sc >= 2.0 * window:
+        return 0.0, 0.0, 0.0  # u >= 2 whatever the rounding: skip the division
+    if side == 0:
+        cx, cy = _face_normal(ha, 1.0, 0.0, i)
+    else:
+        cx, cy = _face_normal(hb, cs, sn, i)
+        cx = -cx
+        cy = -cy
+    u = _blend_weight(sep_core, sc, window)
+    if u > 0.0 and cx * n1x + cy * n1y > BLEND_COS_MIN:
+        return u, cx, cy
+    return 0.0, cx, cy
+
+
 @njit
-def _blend_poly(P, w, dx, dy, cs, sn, La, Lb, sep_core, n1x, n1y):
+def _blend_face(acc, side, i, wt, ha, aa, ba, ca, hb, ab, bb, cb, cs, sn, dx, dy, n, reach,
+                len_eps, tx, ty):
+    """acc plus the manifold with face i of a (side 0) or of b (side 1) as the reference,
+    weighted by wt (:func:`_slot_add`, slots ordered along the tangent (tx, ty))."""
+    j = i + 1 if i + 1 < n else 0
+    if side == 0:
+        v1x, v1y = _bvert(ha, aa, ba, ca, i)
+        v2x, v2y = _bvert(ha, aa, ba, ca, j)
+        mx, my = _face_normal(ha, 1.0, 0.0, i)
+        hI, aI, bI, cI, csI, snI, txI, tyI = hb, ab, bb, cb, cs, sn, dx, dy
+    else:
+        v1x, v1y = _vert(hb, ab, bb, cb, cs, sn, dx, dy, i)
+        v2x, v2y = _vert(hb, ab, bb, cb, cs, sn, dx, dy, j)
+        mx, my = _face_normal(hb, cs, sn, i)
+        hI, aI, bI, cI, csI, snI, txI, tyI = ha, aa, ba, ca, 1.0, 0.0, 0.0, 0.0
+    k, p0x, p0y, d0, p1x, p1y, d1 = _face_manifold_poly(
+        v1x, v1y, v2x, v2y, mx, my, hI, aI, bI, cI, csI, snI, txI, tyI, n, reach, len_eps
+    )
+    return _slot_add(acc, wt, k, p0x, p0y, d0, p1x, p1y, d1, tx, ty)
+
+
+@njit
+def _blend_poly(w, window, ha, aa, ba, ca, hb, ab, bb, cb, cs, sn, dx, dy, n, reach, sep_core,
+                n1x, n1y, fa, fb):
     """Step 5 (scalar version): (done, manifold). done = False when fewer than two axes are
-    in the window or the blend is degenerate; the caller then takes the hard choice."""
-    ha, aa, ba, ca, ra = _params(P, La, w)
-    hb, ab, bb, cb, rb = _params(P, Lb, w)
-    n = 6 if ha else 4
-    window = BLEND_WINDOW * w * abs(1.0 - P)
-    if window <= 0.0 or sep_core > -LEN_EPS * w:  # P = 1, or touching to round-off
-        return False, (0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    in the window or the blend is degenerate; the caller then takes the hard choice.
+
+    fa, fb: the face separations of SAT (:func:`_sat_faces`, b from a's faces and a from b's;
+    rectangles padded with -inf, never in the window); window > 0 and
+    sep_core <= -LEN_EPS * w (checked by the caller). The candidates are summed in the order
+    (a's faces, then b's, each ascending); the first two are remembered, so the common case
+    (two axes in the window) computes their two manifolds without a second pass.
+    """
     su = 0.0
     sx = 0.0
     sy = 0.0
     cnt = 0
-    for i in range(n):
-        sc, cx, cy = _sat_face(ha, aa, ba, ca, 1.0, 0.0, 0.0, 0.0, i, hb, ab, bb, cb, cs, sn,
-                               dx, dy)
-        if cx * n1x + cy * n1y > BLEND_COS_MIN:
-            u = _blend_weight(sep_core, sc, window)
+    side0 = 0
+    i0 = 0
+    u0 = 0.0
+    side1 = 0
+    i1 = 0
+    u1 = 0.0
+    for side in range(2):
+        for i in range(6):
+            u, cx, cy = _blend_axis(side, i, sep_core, window, fa, fb, ha, hb, cs, sn, n1x, n1y)
             if u > 0.0:
                 su += u
                 sx += u * cx
                 sy += u * cy
+                if cnt == 0:
+                    side0, i0, u0 = side, i, u
+                elif cnt == 1:
+                    side1, i1, u1 = side, i, u
                 cnt += 1
-    for i in range(n):
-        sc, cx, cy = _sat_face(hb, ab, bb, cb, cs, sn, dx, dy, i, ha, aa, ba, ca, 1.0, 0.0,
-                               0.0, 0.0)
-        if -(cx * n1x + cy * n1y) > BLEND_COS_MIN:
-            u = _blend_weight(sep_core, sc, window)
-            if u > 0.0:
-                su += u
-                sx -= u * cx
-                sy -= u * cy
-                cnt += 1
-    h = math.hypot(sx, sy)
+    h = math.sqrt(sx * sx + sy * sy)  # |sum| <= sum u: no overflow, no hypot needed
     if cnt < 2 or h < BLEND_MIN_NORM * su:
         return False, (0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     bnx = sx / h
     bny = sy / h
-    reach = ra + rb
     len_eps = LEN_EPS * w
-    acc = np.zeros(6)
-    for i in range(n):
-        sc, cx, cy = _sat_face(ha, aa, ba, ca, 1.0, 0.0, 0.0, 0.0, i, hb, ab, bb, cb, cs, sn,
-                               dx, dy)
-        if cx * n1x + cy * n1y > BLEND_COS_MIN:
-            u = _blend_weight(sep_core, sc, window)
-            if u > 0.0:
-                wt = u / su
-                v1x, v1y = _bvert(ha, aa, ba, ca, i)
-                v2x, v2y = _bvert(ha, aa, ba, ca, (i + 1) % n)
-                k, p0x, p0y, d0, p1x, p1y, d1 = _face_manifold_poly(
-                    v1x, v1y, v2x, v2y, cx, cy, hb, ab, bb, cb, cs, sn, dx, dy, n, reach,
-                    len_eps
-                )
-                _slot_add(acc, wt, k, p0x, p0y, d0, p1x, p1y, d1, -bny, bnx)
-    for i in range(n):
-        sc, cx, cy = _sat_face(hb, ab, bb, cb, cs, sn, dx, dy, i, ha, aa, ba, ca, 1.0, 0.0,
-                               0.0, 0.0)
-        if -(cx * n1x + cy * n1y) > BLEND_COS_MIN:
-            u = _blend_weight(sep_core, sc, window)
-            if u > 0.0:
-                wt = u / su
-                v1x, v1y = _vert(hb, ab, bb, cb, cs, sn, dx, dy, i)
-                v2x, v2y = _vert(hb, ab, bb, cb, cs, sn, dx, dy, (i + 1) % n)
-                k, p0x, p0y, d0, p1x, p1y, d1 = _face_manifold_poly(
-                    v1x, v1y, v2x, v2y, cx, cy, ha, aa, ba, ca, 1.0, 0.0, 0.0, 0.0, n, reach,
-                    len_eps
-                )
-                _slot_add(acc, wt, k, p0x, p0y, d0, p1x, p1y, d1, -bny, bnx)
+    acc = _SLOTS0
+    if cnt == 2:
+        acc = _blend_face(acc, side0, i0, u0 / su, ha, aa, ba, ca, hb, ab, bb, cb, cs, sn, dx,
+                          dy, n, reach, len_eps, -bny, bnx)
+        acc = _blend_face(acc, side1, i1, u1 / su, ha, aa, ba, ca, hb, ab, bb, cb, cs, sn, dx,
+                          dy, n, reach, len_eps, -bny, bnx)
+    else:
+        for side in range(2):
+            for i in range(6):
+                u, _, _ = _blend_axis(side, i, sep_core, window, fa, fb, ha, hb, cs, sn, n1x,
+                                      n1y)
+                if u > 0.0:
+                    acc = _blend_face(acc, side, i, u / su, ha, aa, ba, ca, hb, ab, bb, cb, cs,
+                                      sn, dx, dy, n, reach, len_eps, -bny, bnx)
     return True, _slot_finish(acc, sep_core - reach, bnx, bny, len_eps)
 
 
@@ -829,8 +899,10 @@ def _contact_poly(P, w, dx, dy, cs, sn, La, Lb):
     reach = ra + rb
     len_eps = LEN_EPS * w
     eps2 = len_eps * len_eps
-    sa, ia, sa2 = _sat(ha, aa, ba, ca, 1.0, 0.0, 0.0, 0.0, n, hb, ab, bb, cb, cs, sn, dx, dy)
-    sb, ib, sb2 = _sat(hb, ab, bb, cb, cs, sn, dx, dy, n, ha, aa, ba, ca, 1.0, 0.0, 0.0, 0.0)
+    fa = _sat_faces(ha, aa, ba, ca, 1.0, 0.0, 0.0, 0.0, hb, ab, bb, cb, cs, sn, dx, dy)
+    fb = _sat_faces(hb, ab, bb, cb, cs, sn, dx, dy, ha, aa, ba, ca, 1.0, 0.0, 0.0, 0.0)
+    sa, ia, sa2 = _sat_best(fa)
+    sb, ib, sb2 = _sat_best(fb)
     flip = sb > sa + TIE_BIAS * w
     if flip:
         hR, aR, bR, cR, csR, snR, txR, tyR, iref = hb, ab, bb, cb, cs, sn, dx, dy, ib
@@ -908,8 +980,11 @@ def _contact_poly(P, w, dx, dy, cs, sn, La, Lb):
         separation = sep_core - reach
         # runner-up over all faces of both polygons; no blend when it is outside the window
         s2 = max(min(sa, sb), sa2, sb2)
-        if sep_core - s2 < BLEND_WINDOW * w * abs(1.0 - P):
-            done, res = _blend_poly(P, w, dx, dy, cs, sn, La, Lb, sep_core, sgn * mx, sgn * my)
+        window = BLEND_WINDOW * w * abs(1.0 - P)
+        # window = 0 at P = 1; touching to round-off: no blend (forces ~ LEN_EPS^1.5 anyway)
+        if sep_core - s2 < window and sep_core <= -len_eps:
+            done, res = _blend_poly(w, window, ha, aa, ba, ca, hb, ab, bb, cb, cs, sn, dx, dy,
+                                    n, reach, sep_core, sgn * mx, sgn * my, fa, fb)
             if done:
                 return res
 
@@ -940,7 +1015,7 @@ def _relative(xa, ya, ca, sa, xb, yb, cb, sb):
     return ca * ex + sa * ey, -sa * ex + ca * ey, ca * cb + sa * sb, ca * sb - sa * cb
 
 
-@njit
+@njit(inline=_INLINE)
 def _contact_world(P, w, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb, path):
     """Contact in the world frame. path: 0 = production (P = 1 fast path, else the scalar
     general path), 1 = scalar general path for every P, 2 = array reference."""
@@ -966,7 +1041,7 @@ def _rod_end(h, cs, sn, tx, ty, i):
     return tx - h * cs, ty - h * sn
 
 
-@njit
+@njit(inline=_INLINE)
 def _contact_rod(w, dx, dy, cs, sn, La, Lb):
     """Rods (P = 1) in a's frame: a = segment [-ha, ha] x {0}, b centre (dx, dy), angle phi,
     (cs, sn) = (cos phi, sin phi).
@@ -1136,29 +1211,30 @@ def contact_reference_kernel(P, w, xa, ya, ta, La, xb, yb, tb, Lb, pts):
                         math.sin(tb), Lb, pts, 2)
 
 
-@njit
+@njit(inline=_INLINE)
 def _force_from(E, w, xa, ya, xb, yb, res):
     k, sep, ux, uy, p0x, p0y, d0, p1x, p1y, d1 = res
-    fbx = 0.0
-    fby = 0.0
-    tqa = 0.0
-    tqb = 0.0
-    dmax = 0.0
+    if k == 0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0
     pref = E * math.sqrt(w)
-    for q in range(k):
-        if q == 0:
-            px, py, dl = p0x, p0y, d0
-        else:
-            px, py, dl = p1x, p1y, d1
-        f = pref * dl * math.sqrt(dl)
+    f = pref * d0 * math.sqrt(d0)
+    fx = f * ux
+    fy = f * uy
+    fbx = 0.0 + fx
+    fby = 0.0 + fy
+    tqb = 0.0 + ((p0x - xb) * fy - (p0y - yb) * fx)
+    tqa = 0.0 - ((p0x - xa) * fy - (p0y - ya) * fx)
+    dmax = d0 if d0 > 0.0 else 0.0
+    if k == 2:
+        f = pref * d1 * math.sqrt(d1)
         fx = f * ux
         fy = f * uy
         fbx += fx
         fby += fy
-        tqb += (px - xb) * fy - (py - yb) * fx
-        tqa -= (px - xa) * fy - (py - ya) * fx
-        if dl > dmax:
-            dmax = dl
+        tqb += (p1x - xb) * fy - (p1y - yb) * fx
+        tqa -= (p1x - xa) * fy - (p1y - ya) * fx
+        if d1 > dmax:
+            dmax = d1
     return fbx, fby, tqa, tqb, dmax
 
 
