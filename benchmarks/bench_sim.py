@@ -1,23 +1,41 @@
-"""Benchmark of the simulator: microseconds per agent-step on one and two threads.
+"""Benchmark of the simulator: microseconds per agent per force evaluation and per production
+step, on one and two threads (issue 4).
 
-Scenes: a full disk of diameter D (D = 40: N ~ 1e3; D = 150: N ~ 1e4) packed with 8 x 8 nematic
-patches of random orientation (rows of agents of random length L_d/2..L_d, 3 % side
-overlap), agents overlapping by more than 0.1 w removed, then relaxed for a few hundred
-steps at the production stiffness and step. The timed steps include everything a production
-step does (neighbour checks/rebuilds, forces, Euler update, growth, divisions, removals).
+Production setting: rkc1 at dt = 1e-3 (config), a_d = 4, and the stiffness of the production
+overlap, E = 1.8e5 at D = 150 (measured: median central pair overlap 5.1 % of w) and
+E = 1.3e4 at D = 40 (the same overlap: the central pressure scales as R^2, the overlap as
+(p/E)^(2/3), so E ~ D^2; :func:`production_E`).
 
-A second scene, ``grown``: the production protocol (one founder grown until the disk is
-full, P = 1), with the realistic growth pressure and overlap.
+Scenes
+------
+- ``packed``: a full disk of diameter D (D = 40: N ~ 7e2; D = 150: N ~ 9e3) packed with
+  8 x 8 nematic patches of random orientation (rows of agents of random length L_d/2..L_d,
+  3 % side overlap), agents overlapping by more than 0.1 w removed, relaxed for
+  RELAX_STEPS production steps. Low overlap (~1 % of w): fewer contacts per agent than in
+  a grown colony.
+- ``grown``: the production protocol, P = 1: D = 40 grown from one founder until the disk is
+  full; D = 150 restored from GROWN_D150 when that file exists (made by the lead; never
+  generated here: it costs minutes of both cores).
 
-Reported per (P, D, threads): N, us/agent-step, the force evaluation alone, candidate pairs
-per agent, rebuilds per 100 steps, median overlap / w, memory per agent, and the wall time
-per cell-generation (us/agent-step x ln 2 / dt), the unit of the CellModeller reference
-(~17 ms per cell-generation at N ~ 6e3 on 2 cores).
+Measured per (scene, threads), 1 and 2 threads alternating block by block in the same run
+(the 2 cores are shared with other jobs: the fastest of REPEATS blocks counts; the 1-minute
+load average before each scene is recorded):
+- ``rhs``: one force evaluation as the integrator's stages call it (``System.rhs`` at trial
+  coordinates: forces, velocities, neighbour-list check), us per agent per evaluation. This
+  is the unit of the issue's targets (<= 0.5 us/agent/core at P = 1, <= 1.5 at other P).
+- ``step``: production steps (all rhs evaluations of the rkc1 stages, spectral bound
+  refreshes, list checks and rebuilds, growth, divisions, removals), us per agent-step, rhs
+  evaluations per step, and us per agent per rhs evaluation inside a step (step time / evals:
+  the target unit with the integrator's own work included).
+- speedups 1 -> 2 threads of both, candidate pairs per agent, rebuilds per 100 steps, median
+  overlap / w, memory per agent (state, neighbour list, scratch, plus the peak of the
+  temporaries of one step) and the wall time per cell-generation (us/agent-step x ln 2 / dt),
+  the unit of the CellModeller reference (~17 ms per cell-generation at N ~ 6e3 on 2 cores).
 
-Timing: the fastest of 4 blocks of steps (and of the force evaluations), since the 2 cores
-are shared with other jobs.
-
-Usage: python benchmarks/bench_sim.py [--quick] ; writes benchmarks/results/sim.md + sim.json
+Usage: python benchmarks/bench_sim.py [--quick] [--prep-threads 1]
+(--quick: P = 1 packed scenes and the D = 150 grown file, fewer blocks; --prep-threads: threads
+for growing and relaxing the scenes, which does not change them). Writes
+benchmarks/results/sim.md + sim.json.
 """
 
 from __future__ import annotations
@@ -25,8 +43,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import platform
 import time
+import tracemalloc
 from pathlib import Path
 
 import numba
@@ -38,9 +58,39 @@ from microdomains.sim.run import _Run
 from microdomains.sim.state import State
 
 RESULTS = Path(__file__).resolve().parent / "results"
+#: the D = 150 production scene (P = 1, E = 1.8e5, seed 1), State.to_arrays of a full disk
+GROWN_D150 = RESULTS / "wp_scenes" / "P1_D150_E180000_seed1.npz"
 CELLMODELLER_MS_PER_CELL_GENERATION = 17.0  # issue 4: N ~ 6e3, 2 cores
-#: timing blocks per measurement; the fastest counts
-REPEATS = 4
+#: production integrator (config/config.yaml, config/paper.yaml)
+INTEGRATOR = "rkc1"
+DT = 1.0e-3
+#: calibrated stiffness at D = 150 (median central pair overlap 5.1 % of w)
+E_D150 = 1.8e5
+#: the stiffness at D = 40 for the same overlap (E ~ D^2, rounded as in the issue)
+E_BY_DOMAIN = {150.0: E_D150, 40.0: 1.3e4}
+SKIN_OVER_W = 0.4
+#: timing blocks per measurement and thread count; the fastest counts
+REPEATS = 5
+#: production steps relaxing a packed disk before it is timed
+RELAX_STEPS = 50
+#: target of one rhs timing block (s): enough calls to average the per-call jitter out
+BLOCK_SECONDS = 0.15
+#: production steps per timing block: about this many agent-steps, in multiples of the rkc
+#: refresh period of the spectral bound (RHO_REFRESH_STEPS = 10)
+STEP_BLOCK_AGENT_STEPS = 2.0e4
+STEP_BLOCK_UNIT = 10
+TARGETS = {"us_per_agent_rhs_P1": 0.5, "us_per_agent_rhs_other_P": 1.5,
+           "two_thread_speedup": 1.7, "bytes_per_agent": 1000}
+
+
+def production_E(domain: float) -> float:
+    """E at the production overlap: the table value, else E_D150 (D / 150)^2."""
+    return E_BY_DOMAIN.get(float(domain), E_D150 * (domain / 150.0) ** 2)
+
+
+def production_params(P: float, domain: float) -> Params:
+    return Params(P=P, a_d=4.0, domain=domain, E=production_E(domain), seed=1,
+                  integrator=INTEGRATOR, dt=DT)
 
 
 def packed_disk(params: Params, seed: int = 0, patch: float = 8.0) -> State:
@@ -78,10 +128,9 @@ def packed_disk(params: Params, seed: int = 0, patch: float = 8.0) -> State:
     return st
 
 
-def prepared_run(params: Params, seed: int = 0, relax_steps: int = 300) -> _Run:
+def prepared_run(params: Params, seed: int = 0, relax_steps: int = RELAX_STEPS) -> _Run:
     st = packed_disk(params, seed)
-    skin = 0.4 * params.width
-    run = _Run.from_state(params, st, skin)
+    run = _Run.from_state(params, st, SKIN_OVER_W * params.width)
     rng = np.random.default_rng(seed)
     for _ in range(12):  # drop agents crossing at patch boundaries (a random half per round)
         _, _, _, ov = run.system.rhs()
@@ -96,7 +145,7 @@ def prepared_run(params: Params, seed: int = 0, relax_steps: int = 300) -> _Run:
 
 def grown_run(params: Params) -> _Run:
     """The production protocol: one founder grown until the disk is full (t ~ ln N + 1)."""
-    run = _Run(params, 0.4 * params.width)
+    run = _Run(params, SKIN_OVER_W * params.width)
     run.found()
     run.system.refresh()
     n_full = math.pi * params.domain**2 / 4 / 1.5
@@ -104,114 +153,191 @@ def grown_run(params: Params) -> _Run:
     return run
 
 
-def measure(run: _Run, steps: int, repeats: int = REPEATS) -> dict:
-    """Time ``steps`` production steps in ``repeats`` blocks; the fastest block counts (the
-    machine is shared: slower blocks measure the other jobs)."""
-    s = run.state
-    builds0 = run.system.nlist.n_builds
-    block = max(1, steps // repeats)
-    best = np.inf
+def restored_run(params: Params, path: Path) -> _Run:
+    with np.load(path) as z:
+        st = State.from_arrays({k: z[k] for k in z.files})
+    return _Run.from_state(params, st, SKIN_OVER_W * params.width)
+
+
+def _load() -> float:
+    return os.getloadavg()[0]
+
+
+def _interleaved(fn, threads: list[int], repeats: int) -> dict[int, float]:
+    """Fastest of ``repeats`` calls of ``fn()`` (returns seconds per unit) per thread
+    count, the thread counts alternating call by call."""
+    best = dict.fromkeys(threads, np.inf)
     for _ in range(repeats):
-        n0 = s.n_alive
-        t0 = time.perf_counter()
-        t = run.advance(run.state.t, 1e9, max_steps=block)
-        el = time.perf_counter() - t0
-        best = min(best, el / block / (0.5 * (n0 + s.n_alive)))
-    builds = run.system.nlist.n_builds - builds0
-    n_mean = s.n_alive
-    # force evaluation alone
-    run.system.prepare()
-    el_f = np.inf
-    for _ in range(max(3, block // 5)):
+        for t in threads:
+            numba.set_num_threads(t)
+            best[t] = min(best[t], fn())
+    return best
+
+
+def measure(run: _Run, threads: list[int], repeats: int, block_steps: int) -> list[dict]:
+    """Time the rhs and production steps of ``run`` on each thread count (see module
+    docstring); one row per thread count."""
+    s = run.state
+    sysm = run.system
+    integ = run.integrator
+    load0 = _load()
+    # warm up (compilation, caches) on every thread count
+    for t in threads:
+        numba.set_num_threads(t)
+        run.advance(s.t, 1e9, max_steps=2)
+    # ---- rhs at trial coordinates (the call of an rkc stage; the list stays valid) -------
+    sysm.prepare()
+    q = np.stack([s.x, s.y, s.theta])
+    t0 = time.perf_counter()
+    sysm.rhs(*q)
+    n_calls = max(3, int(BLOCK_SECONDS / max(time.perf_counter() - t0, 1e-6)))
+
+    def rhs_block():
         t1 = time.perf_counter()
-        _, _, _, ov = run.system.rhs()
-        el_f = min(el_f, time.perf_counter() - t1)
+        for _ in range(n_calls):
+            sysm.rhs(*q)
+        return (time.perf_counter() - t1) / n_calls / s.n_alive
+
+    rhs = _interleaved(rhs_block, threads, repeats)
+    _, _, _, ov = sysm.rhs()
     ov = ov[s.alive == 1]
-    nl = run.system.nlist
-    work = sum(a.nbytes for a in run.system._work.values() if isinstance(a, np.ndarray))
-    mem = (s.nbytes() + nl.nbytes() + work) / s.n_alive
-    us = best * 1e6
-    return {
-        "N": int(round(n_mean)),
-        "us_per_agent_step": us,
-        "us_per_agent_force": el_f / s.n_alive * 1e6,
-        "pairs_per_agent": len(nl.nbr) / max(1, s.n_alive),
-        "rebuilds_per_100_steps": 100.0 * builds / (block * repeats),
-        "median_overlap_over_w": float(np.median(ov[ov > 0])) / run.params.width,
-        "bytes_per_agent": mem,
-        "ms_per_cell_generation": us * 1e-3 * math.log(2.0) / run.params.dt,
-        "t": t,
-    }
+    n_rhs = s.n_alive
+    pairs = len(sysm.nlist.nbr) / max(1, s.n_alive)
+    # ---- production steps ------------------------------------------------------------------
+    counts = {t: {"steps": 0, "evals": 0.0, "builds": 0} for t in threads}
+
+    def step_block():
+        t = numba.get_num_threads()
+        n0, e0, b0 = s.n_alive, integ.stats()["rhs_evals"], sysm.nlist.n_builds
+        t1 = time.perf_counter()
+        run.advance(s.t, 1e9, max_steps=block_steps)
+        el = time.perf_counter() - t1
+        c = counts[t]
+        c["steps"] += block_steps
+        c["evals"] += integ.stats()["rhs_evals"] - e0
+        c["builds"] += sysm.nlist.n_builds - b0
+        return el / block_steps / (0.5 * (n0 + s.n_alive))
+
+    step = _interleaved(step_block, threads, repeats)
+    # ---- memory: persistent arrays + the peak of the temporaries of one step ---------------
+    tracemalloc.start()
+    run.advance(s.t, 1e9, max_steps=1)
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    nl = sysm.nlist
+    work = sum(a.nbytes for a in sysm._work.values() if isinstance(a, np.ndarray))
+    mem = (s.nbytes() + nl.nbytes() + work + peak) / s.n_alive
+    rows = []
+    for t in threads:
+        c = counts[t]
+        evals = c["evals"] / c["steps"]
+        rows.append({
+            "threads": t,
+            "N": n_rhs,
+            "us_per_agent_rhs": rhs[t] * 1e6,
+            "us_per_agent_step": step[t] * 1e6,
+            "rhs_per_step": evals,
+            "us_per_agent_rhs_in_step": step[t] * 1e6 / evals,
+            "speedup_rhs": rhs[threads[0]] / rhs[t],
+            "speedup_step": step[threads[0]] / step[t],
+            "pairs_per_agent": pairs,
+            "rebuilds_per_100_steps": 100.0 * c["builds"] / c["steps"],
+            "median_overlap_over_w": float(np.median(ov[ov > 0])) / run.params.width
+            if np.any(ov > 0) else 0.0,
+            "bytes_per_agent": mem,
+            "ms_per_cell_generation": step[t] * 1e3 * math.log(2.0) / run.params.dt,
+            "load_1min": load0,
+            "t": s.t,
+        })
+    return rows
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="P = 1 only, fewer steps")
+    ap.add_argument("--quick", action="store_true",
+                    help="P = 1 packed scenes and the D = 150 grown file only, fewer blocks")
     ap.add_argument("--domains", type=float, nargs="+", default=[40.0, 150.0])
     ap.add_argument("--P", type=float, nargs="+", default=[1.0, 0.0, 0.5, 1.5, 2.0])
-    ap.add_argument("--steps", type=int, default=None, help="timed steps (default by N)")
-    ap.add_argument("--grown", type=float, nargs="*", default=[40.0],
-                    help="domains of grown-colony scenes (P = 1; realistic overlap)")
+    ap.add_argument("--grown", type=float, nargs="*", default=[40.0, 150.0],
+                    help="domains of grown-colony scenes (P = 1; production overlap)")
+    ap.add_argument("--prep-threads", type=int, default=None,
+                    help="threads for growing/relaxing scenes (default: all; the scenes "
+                         "do not depend on it)")
     args = ap.parse_args(argv)
+    wall0 = time.perf_counter()
+    uptime0 = os.getloadavg()
     Ps = [1.0] if args.quick else args.P
+    repeats = 3 if args.quick else REPEATS
     max_threads = min(2, numba.config.NUMBA_NUM_THREADS)
+    threads = sorted({1, max_threads})
+    prep_threads = min(args.prep_threads or max_threads, numba.config.NUMBA_NUM_THREADS)
+    scenes = [("packed", P, D) for D in args.domains for P in Ps]
+    for D in args.grown:
+        if D == 150.0 and not GROWN_D150.exists():
+            print(f"skipping grown D = 150: {GROWN_D150} not found", flush=True)
+            continue
+        if args.quick and D != 150.0:
+            continue
+        scenes.append(("grown", 1.0, D))
     rows = []
-    for D in args.domains:
-        for P in Ps:
-            params = Params(P=P, a_d=4.0, domain=D, seed=1)
-            numba.set_num_threads(max_threads)
-            run = prepared_run(params, relax_steps=100 if args.quick else 300)
-            steps = args.steps or (100 if D > 100 else 600)
-            if args.quick:
-                steps //= 2
-            for threads in sorted({1, max_threads}):
-                numba.set_num_threads(threads)
-                run.advance(run.state.t, 1e9, max_steps=10)  # warm
-                r = measure(run, steps)
-                r.update(P=P, domain=D, threads=threads, steps=steps)
-                rows.append(r)
-                print(json.dumps(r), flush=True)
-    for D in ([] if args.quick else args.grown):
-        params = Params(P=1.0, a_d=4.0, domain=D, seed=1)
-        numba.set_num_threads(max_threads)
-        run = grown_run(params)
-        for threads in sorted({1, max_threads}):
-            numba.set_num_threads(threads)
-            r = measure(run, 600)
-            r.update(P=1.0, domain=D, threads=threads, steps=600, scene="grown")
+    for scene, P, D in scenes:
+        params = production_params(P, D)
+        numba.set_num_threads(prep_threads)
+        t0 = time.perf_counter()
+        if scene == "packed":
+            run = prepared_run(params, relax_steps=RELAX_STEPS // (2 if args.quick else 1))
+        elif D == 150.0:
+            run = restored_run(params, GROWN_D150)
+        else:
+            run = grown_run(params)
+        prep = time.perf_counter() - t0
+        # whole refresh periods of the rkc spectral bound per block (a fair share of them)
+        block_steps = STEP_BLOCK_UNIT * max(1, round(STEP_BLOCK_AGENT_STEPS / run.state.n_alive
+                                                     / STEP_BLOCK_UNIT))
+        for r in measure(run, threads, repeats, block_steps):
+            r.update(scene=scene, P=P, domain=D, E=params.E, prep_s=prep)
             rows.append(r)
             print(json.dumps(r), flush=True)
-    for r in rows:
-        r.setdefault("scene", "packed")
-        one = [q for q in rows if q["P"] == r["P"] and q["domain"] == r["domain"]
-               and q["threads"] == 1 and q["scene"] == r["scene"]]
-        r["speedup_vs_1_thread"] = one[0]["us_per_agent_step"] / r["us_per_agent_step"]
-    RESULTS.mkdir(parents=True, exist_ok=True)
     meta = {"code_version": code_version(), "machine": platform.processor() or platform.machine(),
             "numba_threads_available": numba.config.NUMBA_NUM_THREADS,
-            "integrator": "euler", "dt": 1e-4, "E": 1e4, "a_d": 4.0,
+            "threading_layer": numba.threading_layer(),
+            "integrator": INTEGRATOR, "dt": DT, "a_d": 4.0, "E_by_domain": E_BY_DOMAIN,
             "cellmodeller_ms_per_cell_generation": CELLMODELLER_MS_PER_CELL_GENERATION,
-            "targets": {"us_per_agent_step_P1": 0.5, "us_per_agent_step_other_P": 1.5,
-                        "two_thread_speedup": 1.7, "bytes_per_agent": 1000},
-            "note": "shared machine (2 cores, other jobs running): figures are upper bounds"}
+            "targets": TARGETS, "repeats": repeats,
+            "loadavg_start": uptime0, "loadavg_end": os.getloadavg(),
+            "wall_s": time.perf_counter() - wall0,
+            "note": "shared machine when the load average exceeds 0: figures are upper bounds"}
+    RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "sim.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
+    la0 = " / ".join(f"{v:.2f}" for v in uptime0)
+    la1 = " / ".join(f"{v:.2f}" for v in meta["loadavg_end"])
     lines = [
         "# Simulator benchmark (bench_sim.py)", "",
-        f"code {meta['code_version']}, Euler dt = 1e-4, E = 1e4, a_d = 4; packed full disks. "
-        "CellModeller reference: 17 ms wall per cell-generation at N ~ 6e3 (2 cores). "
-        "Targets: <= 0.5 us/agent-step/core at P = 1, <= 1.5 other P, 2 threads >= 1.7x, "
-        "<= 1 kB/agent. Shared machine: numbers are upper bounds.", "",
-        "| scene | P | D | N | threads | us/agent-step | force only | speedup | pairs/agent "
-        "| rebuilds/100 steps | median overlap/w | bytes/agent | ms/cell-generation |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        f"code {meta['code_version']}; production setting: {INTEGRATOR} dt = {DT:g}, a_d = 4, "
+        "E = 1.3e4 at D = 40 and 1.8e5 at D = 150 (median central overlap ~5 % of w in grown "
+        "colonies); packed scenes are relaxed disks with less overlap. Targets (issue 4) are "
+        "per agent per **rhs evaluation** (one force evaluation; an rkc1 step makes "
+        "'rhs/step' of them): <= 0.5 us at P = 1, <= 1.5 us at other P, 2 threads >= 1.7x one, "
+        "<= 1 kB/agent. 'rhs' = System.rhs as an rkc stage calls it; 'in step' = step time / "
+        "rhs evaluations (integrator, spectral bound, events included). CellModeller: 17 ms "
+        "wall per cell-generation at N ~ 6e3 (2 cores). "
+        f"Fastest of {repeats} blocks, 1 and 2 threads alternating; load average (1/5/15 min) "
+        f"{la0} at the start, {la1} at the end (2 cores; a load above ~0.2 means other jobs "
+        f"shared them: numbers are upper bounds). Wall time {meta['wall_s']:.0f} s.", "",
+        "| scene | P | D | E | N | threads | us/agent-rhs | speedup rhs | us/agent-step "
+        "| rhs/step | us/agent-rhs in step | speedup step | pairs/agent | rebuilds/100 steps "
+        "| median overlap/w | bytes/agent | ms/cell-generation | load |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
-            f"| {r['scene']} | {r['P']:g} | {r['domain']:g} | {r['N']} | {r['threads']} | "
-            f"{r['us_per_agent_step']:.2f} | {r['us_per_agent_force']:.2f} | "
-            f"{r['speedup_vs_1_thread']:.2f} | {r['pairs_per_agent']:.1f} | "
-            f"{r['rebuilds_per_100_steps']:.1f} | {r['median_overlap_over_w']:.3f} | "
-            f"{r['bytes_per_agent']:.0f} | {r['ms_per_cell_generation']:.1f} |")
+            f"| {r['scene']} | {r['P']:g} | {r['domain']:g} | {r['E']:.3g} | {r['N']} | "
+            f"{r['threads']} | {r['us_per_agent_rhs']:.2f} | {r['speedup_rhs']:.2f} | "
+            f"{r['us_per_agent_step']:.2f} | {r['rhs_per_step']:.1f} | "
+            f"{r['us_per_agent_rhs_in_step']:.2f} | {r['speedup_step']:.2f} | "
+            f"{r['pairs_per_agent']:.1f} | {r['rebuilds_per_100_steps']:.1f} | "
+            f"{r['median_overlap_over_w']:.3f} | {r['bytes_per_agent']:.0f} | "
+            f"{r['ms_per_cell_generation']:.1f} | {r['load_1min']:.1f} |")
     (RESULTS / "sim.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0

@@ -217,3 +217,113 @@ def test_rhs_at_trial_coordinates_rebuilds_in_place_and_matches_brute_force():
     scale = np.max(np.abs(ref[0]))
     for g, r in zip(got, ref[:4], strict=True):
         np.testing.assert_allclose(g, r, rtol=1e-9, atol=1e-11 * scale)
+
+
+def disk_scene(seed: int, radius: float = 14.0, packing: float = 1.1):
+    """Random agents filling a disk (the load profile of a colony: central cell columns
+    carry several times the agents of the edge columns)."""
+    rng = np.random.default_rng(seed)
+    n = int(packing * np.pi * radius**2 / (0.75 * L_D * W))
+    r = radius * np.sqrt(rng.uniform(0, 1, n))
+    phi = rng.uniform(0, 2 * np.pi, n)
+    length = rng.uniform(0.5 * L_D, L_D, n)
+    theta = rng.uniform(-np.pi, np.pi, n)
+    return r * np.cos(phi), r * np.sin(phi), theta, length, np.ones(n, np.int64)
+
+
+def test_stripe_schedule_covers_each_stripe_once_and_balances_a_disk():
+    from microdomains.sim.forces import _schedule, _stripe_weights
+
+    x, y, theta, length, alive = disk_scene(0)
+    nl = NeighbourList(W, 0.4 * W)
+    nl.build(x, y, length, alive)
+    n_stripes = len(nl.stripe_start) - 1
+    assert n_stripes >= 9
+    for phase in (0, 1):
+        weight = _stripe_weights(nl.stripe_start, nl.start, phase)
+        for n_tasks in (1, 2, 3, 7, 40):
+            task_start, stripes = _schedule(nl.stripe_start, nl.start, phase, n_tasks)
+            assert task_start[0] == 0 and task_start[-1] == len(stripes)
+            assert sorted(stripes.tolist()) == list(range(phase, n_stripes, 2))
+            loads = [weight[(stripes[task_start[t]:task_start[t + 1]] - phase) // 2].sum()
+                     for t in range(n_tasks)]
+            for t in range(n_tasks):  # increasing stripe order within a task
+                assert np.all(np.diff(stripes[task_start[t]:task_start[t + 1]]) > 0)
+            # the LPT bound: no task exceeds the mean load by more than one stripe
+            assert max(loads) <= weight.sum() / n_tasks + weight.max() + 1e-9
+        # on 2 threads it beats equal chunks of consecutive stripes (what prange does)
+        task_start, stripes = _schedule(nl.stripe_start, nl.start, phase, 2)
+        lpt = max(weight[(stripes[task_start[t]:task_start[t + 1]] - phase) // 2].sum()
+                  for t in range(2))
+        static = max(c.sum() for c in np.array_split(weight, 2))
+        assert lpt <= static
+
+
+def _kernel_out(nl, P, x, y, theta, length, alive, n_tasks):
+    from microdomains.sim.forces import _velocities
+
+    n = len(x)
+    work = [np.full(n, np.nan) for _ in range(9)]
+    _velocities(P, W, E, 1.5, x, y, theta, length, alive, nl.order, nl.start, nl.nbr,
+                nl.stripe_start, nl.twin, nl.absent, *work, n_tasks)
+    return [a.copy() for a in work[:7]]
+
+
+@pytest.mark.parametrize("P", [0.0, 1.0])
+def test_forces_bitwise_equal_for_any_task_count(P):
+    """The reduction order does not depend on how the stripes are shared out: 1..5 tasks
+    (the kernel runs one per thread) on 1 or 2 threads give the same bits, with twins and
+    tombstones (dead at build time and since) present; and they match the brute force."""
+    x, y, theta, length, alive = disk_scene(1)
+    alive[::11] = 0  # tombstones at build time: in no cell
+    nl = NeighbourList(W, 0.4 * W)
+    nl.build(x, y, length, alive)
+    assert len(nl.absent) > 0
+    idx = np.flatnonzero(alive)[::9]
+    x, y, theta, length, children = _split(x, y, theta, length, idx)
+    alive = np.concatenate([alive, np.ones(len(children), np.int64)])
+    nl.add_twins(idx, children)
+    alive[[int(idx[2]), int(children[3]), int(np.flatnonzero(alive)[5])]] = 0
+    ref = _kernel_out(nl, P, x, y, theta, length, alive, 1)
+    before = numba.get_num_threads()
+    try:
+        for threads in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}):
+            numba.set_num_threads(threads)
+            for n_tasks in (1, 2, 3, 5):
+                got = _kernel_out(nl, P, x, y, theta, length, alive, n_tasks)
+                for a, b in zip(got, ref, strict=True):
+                    assert np.array_equal(a, b)
+    finally:
+        numba.set_num_threads(before)
+    bf = brute_force_velocities(P, W, E, 1.5, x, y, theta, length, alive)
+    scale = np.max(np.abs(bf[0])) + np.max(np.abs(bf[1]))
+    for g, r in zip([ref[4], ref[5], ref[6], ref[3]], bf[:4], strict=True):
+        np.testing.assert_allclose(g, r, rtol=1e-9, atol=1e-11 * scale)
+
+
+def test_forces_refuse_a_list_for_another_number_of_slots():
+    x, y, theta, length, alive = dense_scene(7, n=50)
+    nl = NeighbourList(W, 0.4 * W)
+    nl.build(x, y, length, alive)
+    with pytest.raises(ValueError, match="rebuild"):
+        velocities(1.0, W, E, 1.0, x[:-1], y[:-1], theta[:-1], length[:-1], alive[:-1], nl, {})
+
+
+@pytest.mark.parametrize("n_alive", [0, 1, 5])
+def test_forces_of_one_cell_column_or_no_agent(n_alive):
+    """Degenerate layouts: a single cell column (no odd stripe; e.g. the founder) and no
+    alive agent (no column)."""
+    x = 0.2 * W * np.arange(6)
+    y = 0.8 * W * np.arange(6)
+    theta = np.full(6, 0.1)
+    length = np.full(6, 0.6 * L_D)
+    alive = (np.arange(6) < n_alive).astype(np.int64)
+    nl = NeighbourList(W, 0.4 * W)
+    nl.build(x, y, length, alive)
+    assert len(nl.stripe_start) - 1 == (1 if n_alive else 0)
+    got = velocities(1.0, W, E, 1.0, x, y, theta, length, alive, nl, {})
+    ref = brute_force_velocities(1.0, W, E, 1.0, x, y, theta, length, alive)
+    if n_alive == 5:
+        assert np.max(ref[3]) > 0  # in contact
+    for g, r in zip(got, ref[:4], strict=True):
+        np.testing.assert_allclose(g, r, rtol=1e-9, atol=1e-9)

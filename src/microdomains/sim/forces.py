@@ -16,20 +16,36 @@ Broad phase: a listed pair whose L x w bounding boxes are apart
 of the listed pairs in a dense colony, at ~1/10 of the cost of a contact-kernel call.
 
 Deterministic reduction: each pair is evaluated once and its force added to both agents
-(Newton's third law exactly). Pairs are processed by stripes (cell columns) in two phases
-(even, then odd stripes); stripes of one phase never touch the same agent, so they run in
-parallel without atomics, and every agent receives its contributions in a fixed order
-(phase, stripe position, pair position, then twin pairs serially). The result is bitwise
-independent of the number of threads.
+(Newton's third law exactly). Pairs are processed by stripes (cell columns, each at least the
+interaction range wide) in two phases (even, then odd stripes); stripe s writes only to the
+agents of columns s and s + 1 (and their twins), so stripes of one phase never touch the same
+agent and run in parallel without atomics. Every agent receives its contributions in a fixed
+order (its even-phase stripe, its odd-phase stripe, each in pair order, then its parent-twin
+pair), whatever the number of threads and whichever thread runs a stripe: the result is
+bitwise independent of the number of threads.
+
+Parallel layout (two parallel regions per evaluation): in each phase the stripes are assigned
+to one task per thread by estimated work (:func:`_schedule`, listed pairs + agents; the
+central stripes of a disk carry several times the agents of the edge stripes, so equal
+chunks of stripes leave a thread idle). Phase 0: for each even stripe s, its task zeroes the
+sums of columns s, s + 1 and computes their axes, then runs the stripe's pairs; phase 1: for
+each odd stripe s, its task runs the pairs, then finishes columns s, s + 1 (column 0 with
+s = 1): parent-twin pairs, velocities.
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from .._jit import njit, njit_parallel, prange
 from ..contact import pair_force_kernel, pair_force_kernel_uv
 from .neighbours import boxes_overlap
+
+#: cost of the per-agent work of a stripe task (zeroing, axes, velocity) in units of one
+#: listed pair, for the load balance only (never changes results); measured at D = 40,
+#: P = 1: ~12 ns per agent against 70-110 ns per listed pair
+AGENT_COST_IN_PAIRS = 0.2
 
 
 @njit
@@ -77,41 +93,143 @@ def _stripe(P, w, E, s, x, y, theta, length, ux, uy, alive, order, start, nbr, s
                     _add_pair(P, w, E, ti, tj, x, y, theta, length, ux, uy, fx, fy, tq, ov)
 
 
+@njit
+def _stripe_weights(stripe_start, start, phase):
+    """Work estimate of each stripe ``phase, phase + 2, ...`` of one phase: its listed pairs
+    plus AGENT_COST_IN_PAIRS per agent of the columns its task initialises (phase 0:
+    columns s, s + 1) or finalises (phase 1: s, s + 1, and column 0 for s = 1)."""
+    n_stripes = len(stripe_start) - 1
+    n_phase = max(0, (n_stripes - phase + 1) // 2)
+    weight = np.empty(n_phase)
+    for m in range(n_phase):
+        s = 2 * m + phase
+        lo = 0 if s == 1 else s
+        hi = min(s + 2, n_stripes)
+        pairs = start[stripe_start[s + 1]] - start[stripe_start[s]]
+        weight[m] = pairs + AGENT_COST_IN_PAIRS * (stripe_start[hi] - stripe_start[lo])
+    return weight
+
+
+@njit
+def _schedule(stripe_start, start, phase, n_tasks):
+    """Assign the stripes of one phase to ``n_tasks`` tasks (one per thread), balancing the
+    estimated work (longest processing time first: heaviest stripe to the least loaded task,
+    ties to the lower index). Returns ``task_start`` (n_tasks+1,) and ``stripes``
+    (n_phase,): task t runs stripes[task_start[t]:task_start[t+1]], in increasing order.
+    Any assignment gives the same sums (same-phase stripes share no agent)."""
+    weight = _stripe_weights(stripe_start, start, phase)
+    n_phase = len(weight)
+    rank = np.argsort(-weight, kind="mergesort")
+    load = np.zeros(n_tasks)
+    task = np.empty(n_phase, np.int64)
+    for r in range(n_phase):
+        m = rank[r]
+        best = 0
+        for t in range(1, n_tasks):
+            if load[t] < load[best]:
+                best = t
+        task[m] = best
+        load[best] += weight[m]
+    task_start = np.zeros(n_tasks + 1, np.int64)
+    for m in range(n_phase):
+        task_start[task[m] + 1] += 1
+    for t in range(n_tasks):
+        task_start[t + 1] += task_start[t]
+    fill = task_start[:-1].copy()
+    stripes = np.empty(n_phase, np.int64)
+    for m in range(n_phase):
+        stripes[fill[task[m]]] = 2 * m + phase
+        fill[task[m]] += 1
+    return task_start, stripes
+
+
+@njit
+def _init_agent(i, theta, fx, fy, tq, ov, ux, uy):
+    fx[i] = 0.0
+    fy[i] = 0.0
+    tq[i] = 0.0
+    ov[i] = 0.0
+    ux[i] = np.cos(theta[i])
+    uy[i] = np.sin(theta[i])
+
+
+@njit
+def _init_columns(lo, hi, theta, order, stripe_start, twin, fx, fy, tq, ov, ux, uy):
+    """Zero the sums and compute the axes of the agents of columns lo..hi-1 and their
+    twins."""
+    for p in range(stripe_start[lo], stripe_start[hi]):
+        i = order[p]
+        _init_agent(i, theta, fx, fy, tq, ov, ux, uy)
+        t = twin[i]
+        if t >= 0:
+            _init_agent(t, theta, fx, fy, tq, ov, ux, uy)
+
+
+@njit
+def _finish_agent(i, w, inv_kappa, length, alive, fx, fy, tq, ux, uy, vx, vy, om):
+    """v = [u u^T + (I - u u^T)/kappa] F / A, omega = 12 tau / (A (L^2 + w^2))."""
+    if alive[i]:
+        area = length[i] * w
+        fpar = ux[i] * fx[i] + uy[i] * fy[i]
+        vx[i] = (fpar * ux[i] + inv_kappa * (fx[i] - fpar * ux[i])) / area
+        vy[i] = (fpar * uy[i] + inv_kappa * (fy[i] - fpar * uy[i])) / area
+        om[i] = tq[i] * 12.0 / (area * (length[i] * length[i] + w * w))
+    else:
+        vx[i] = 0.0
+        vy[i] = 0.0
+        om[i] = 0.0
+
+
+@njit
+def _finish_columns(lo, hi, P, w, E, inv_kappa, x, y, theta, length, alive, order,
+                    stripe_start, twin, fx, fy, tq, ov, ux, uy, vx, vy, om):
+    """Columns lo..hi-1 are complete but for the parent-twin pairs: add those (last in every
+    agent's sum), then the velocities of the agents and their twins."""
+    for p in range(stripe_start[lo], stripe_start[hi]):
+        i = order[p]
+        t = twin[i]
+        if t >= 0:
+            if alive[i] and alive[t]:
+                _add_pair(P, w, E, i, t, x, y, theta, length, ux, uy, fx, fy, tq, ov)
+            _finish_agent(t, w, inv_kappa, length, alive, fx, fy, tq, ux, uy, vx, vy, om)
+        _finish_agent(i, w, inv_kappa, length, alive, fx, fy, tq, ux, uy, vx, vy, om)
+
+
 @njit_parallel
 def _velocities(P, w, E, kappa, x, y, theta, length, alive, order, start, nbr, stripe_start,
-                twin, fx, fy, tq, ov, vx, vy, om, ux, uy):
-    n = len(x)
-    for i in prange(n):
-        fx[i] = 0.0
-        fy[i] = 0.0
-        tq[i] = 0.0
-        ov[i] = 0.0
-        ux[i] = np.cos(theta[i])
-        uy[i] = np.sin(theta[i])
+                twin, absent, fx, fy, tq, ov, vx, vy, om, ux, uy, n_tasks):
+    """Two parallel regions of ``n_tasks`` tasks (one per thread): phase 0 (initialise
+    columns s, s + 1, then the pairs of even stripe s), phase 1 (the pairs of odd stripe s,
+    then finish columns s, s + 1, and column 0 after stripe 1).
+
+    Also the fastest kernel on one thread: numba compiles the body of a ``prange`` loop
+    with non-aliasing arrays (``noalias``), which a plain ``njit`` function does not get
+    (measured: the same stripe loops ~40 % slower in a serial ``njit`` kernel)."""
     n_stripes = len(stripe_start) - 1
-    for phase in range(2):
-        n_phase = (n_stripes - phase + 1) // 2
-        for m in prange(n_phase):
-            _stripe(P, w, E, 2 * m + phase, x, y, theta, length, ux, uy, alive, order, start,
-                    nbr, stripe_start, twin, fx, fy, tq, ov)
-    # pairs parent-twin (daughters of divisions since the last build), serially, slot order
-    for i in range(len(twin)):
-        t = twin[i]
-        if t >= 0 and alive[i] and alive[t]:
-            _add_pair(P, w, E, i, t, x, y, theta, length, ux, uy, fx, fy, tq, ov)
+    ts0, st0 = _schedule(stripe_start, start, 0, n_tasks)
+    ts1, st1 = _schedule(stripe_start, start, 1, n_tasks)
     inv_kappa = 1.0 / kappa
-    for i in prange(n):
-        if alive[i]:
-            area = length[i] * w
-            fpar = ux[i] * fx[i] + uy[i] * fy[i]
-            # v = [u u^T + (I - u u^T)/kappa] F / A
-            vx[i] = (fpar * ux[i] + inv_kappa * (fx[i] - fpar * ux[i])) / area
-            vy[i] = (fpar * uy[i] + inv_kappa * (fy[i] - fpar * uy[i])) / area
-            om[i] = tq[i] * 12.0 / (area * (length[i] * length[i] + w * w))
-        else:
-            vx[i] = 0.0
-            vy[i] = 0.0
-            om[i] = 0.0
+    for task in prange(n_tasks):
+        for k in range(ts0[task], ts0[task + 1]):
+            s = st0[k]
+            _init_columns(s, min(s + 2, n_stripes), theta, order, stripe_start, twin, fx, fy,
+                          tq, ov, ux, uy)
+            _stripe(P, w, E, s, x, y, theta, length, ux, uy, alive, order, start, nbr,
+                    stripe_start, twin, fx, fy, tq, ov)
+    for task in prange(n_tasks):
+        for k in range(ts1[task], ts1[task + 1]):
+            s = st1[k]
+            _stripe(P, w, E, s, x, y, theta, length, ux, uy, alive, order, start, nbr,
+                    stripe_start, twin, fx, fy, tq, ov)
+            _finish_columns(0 if s == 1 else s, min(s + 2, n_stripes), P, w, E, inv_kappa, x,
+                            y, theta, length, alive, order, stripe_start, twin, fx, fy, tq, ov,
+                            ux, uy, vx, vy, om)
+    if n_stripes == 1:  # no odd stripe: the single column is finished here
+        _finish_columns(0, 1, P, w, E, inv_kappa, x, y, theta, length, alive, order,
+                        stripe_start, twin, fx, fy, tq, ov, ux, uy, vx, vy, om)
+    for k in range(len(absent)):  # tombstones at build time: in no column
+        i = absent[k]
+        fx[i] = fy[i] = tq[i] = ov[i] = vx[i] = vy[i] = om[i] = 0.0
 
 
 def velocities(P: float, w: float, E: float, kappa: float, x: np.ndarray, y: np.ndarray,
@@ -124,17 +242,25 @@ def velocities(P: float, w: float, E: float, kappa: float, x: np.ndarray, y: np.
     P, w, E, kappa : pointiness, width, stiffness, friction anisotropy
     x, y, theta, length : (n,) float64 configuration; alive : (n,) int64 (0 = tombstone)
     nlist : a valid :class:`~microdomains.sim.neighbours.NeighbourList` for this configuration
+        (``ValueError`` if it was built for another number of slots)
     work : dict of scratch arrays, reused between calls (resized as needed); keys
         ``fx, fy, tq, ov, vx, vy, om, ux, uy``. The returned arrays are views into it.
+
+    Runs on numba's current number of threads (one task per thread); the result bits do not
+    depend on it.
     """
     n = len(x)
+    if not nlist.built or len(nlist.twin) != n:
+        raise ValueError(f"the neighbour list is for {len(getattr(nlist, 'twin', ()))} slots, "
+                         f"the configuration has {n}: rebuild it first")
     if work.get("n") != n:
         for k in ("fx", "fy", "tq", "ov", "vx", "vy", "om", "ux", "uy"):
             work[k] = np.empty(n)
         work["n"] = n
     _velocities(P, w, E, kappa, x, y, theta, length, alive, nlist.order, nlist.start,
-                nlist.nbr, nlist.stripe_start, nlist.twin, work["fx"], work["fy"], work["tq"],
-                work["ov"], work["vx"], work["vy"], work["om"], work["ux"], work["uy"])
+                nlist.nbr, nlist.stripe_start, nlist.twin, nlist.absent, work["fx"],
+                work["fy"], work["tq"], work["ov"], work["vx"], work["vy"], work["om"],
+                work["ux"], work["uy"], numba.get_num_threads())
     return work["vx"], work["vy"], work["om"], work["ov"]
 
 

@@ -220,6 +220,7 @@ class NeighbourList:
     --------------------------------
     order (m,), start (m+1,), nbr (n_pairs,), stripe_start (n_stripes+1,) : see module docstring
     twin (n,) : slot of the twin of each slot, -1 if none
+    absent : slots that are in no cell (tombstones at build time)
     ref_x, ref_y, ref_r (n,) : build-time circles (twins inherit their parent's)
     n_builds : number of builds so far
     """
@@ -246,6 +247,7 @@ class NeighbourList:
         self.order, self.start, self.nbr, self.stripe_start = _build(
             x, y, length, alive, self.width, self.skin
         )
+        self.absent = np.flatnonzero(alive == 0).astype(np.int64)
         self.ref_x = x.copy()
         self.ref_y = y.copy()
         self.ref_r = bounding_radius(length, self.width)
@@ -265,6 +267,7 @@ class NeighbourList:
         self.ref_r = self.ref_r[order]
         self.twin = np.full(len(order), -1, dtype=np.int64)
         self.order = np.arange(len(order), dtype=np.int64)
+        self.absent = np.zeros(0, dtype=np.int64)  # every new slot is in the order
 
     def excursion(self, x, y, length, alive) -> float:
         """max_i (|r_i - r_i^ref| + R_i - R_i^ref); inf if never built or sizes differ."""
@@ -318,4 +321,5 @@ class NeighbourList:
         if not self.built:
             return 0
         return sum(a.nbytes for a in (self.order, self.start, self.nbr, self.stripe_start,
-                                      self.twin, self.ref_x, self.ref_y, self.ref_r))
+                                      self.twin, self.absent, self.ref_x, self.ref_y,
+                                      self.ref_r))
