@@ -9,8 +9,11 @@ Measured per E, over the stationary snapshots (after the disk is full):
 - ``agent``: median of the per-agent max overlap (the trajectory's ``overlap``) in r < D/6.
 
 Protocols:
-- ``exact`` (default): the production simulation from one founder (Euler, dt = 1e-4) to
-  ``t_end``; the stationary window is t >= t_end - window.
+- ``exact`` (default): the production simulation from one founder to ``t_end`` with the
+  integrator given (``--integrator``, ``--dt``; default Euler dt = 1e-4, which is unstable at
+  D >= 80, see the step columns; ``--integrator rkc1 --dt 1e-3`` is the production setting);
+  the stationary window is t >= t_end - window. ``--save-scene`` stores the final state
+  (benchmarks/results/wp_scenes/, reused by work_precision_d150.py).
 - ``fast`` (``--fast``): grow the colony with softer contacts (E = 1e3, dt = 3e-4) to
   t_end, then switch to the target E (dt = 1e-4) and relax ``--relax`` time units with growth
   on before measuring (mechanical relaxation is fast compared with growth; used when the
@@ -32,7 +35,7 @@ import numba
 import numpy as np
 
 from microdomains.contact import separation_pairs
-from microdomains.provenance import code_version
+from microdomains.provenance import atomic_path, code_version
 from microdomains.sim import Params
 from microdomains.sim.neighbours import NeighbourList
 from microdomains.sim.run import _Run
@@ -73,10 +76,17 @@ def measure_run(run: _Run, t0: float, t1: float, every: float) -> dict:
             "N_mean": float(np.mean(ns)), "frames": len(ns)}
 
 
+def scene_file(P: float, domain: float, E: float, seed: int) -> Path:
+    """Where --save-scene stores the final state of a run (State.to_arrays, npz)."""
+    return RESULTS / "wp_scenes" / f"P{P:g}_D{domain:g}_E{E:g}_seed{seed}.npz"
+
+
 def calibrate(E: float, domain: float, t_end: float, window: float, fast: bool,
-              relax: float, seed: int, dt: float = 1e-4) -> dict:
+              relax: float, seed: int, dt: float = 1e-4, integrator: str = "euler",
+              P: float = 1.0, save_scene: bool = False) -> dict:
     skin = 0.4 * math.sqrt(2.0 / 4.0)
-    target = Params(P=1.0, a_d=4.0, domain=domain, E=E, seed=seed, dt=dt)
+    target = Params(P=P, a_d=4.0, domain=domain, E=E, seed=seed, dt=dt,
+                    integrator=integrator)
     t_start = time.perf_counter()
     if fast:
         grow = target.replace(E=1e3, dt=3e-4)
@@ -97,6 +107,16 @@ def calibrate(E: float, domain: float, t_end: float, window: float, fast: bool,
     st = run.integrator.stats()
     res.update({f"step_{k}": st[k] for k in ("max_step_displacement", "max_step_rotation",
                                              "large_rotation_steps", "steps")})
+    if save_scene:
+        path = scene_file(P, domain, E, seed)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        state = run.state
+        state.compact()
+        with atomic_path(path) as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez(fh, **state.to_arrays())
+        res["scene"] = str(path.relative_to(RESULTS))
+    res.update(integrator=integrator, P=P)
     res.update(E=E, dt=dt, domain=domain, t_end=t_end, protocol="fast" if fast else "exact",
                relax=relax if fast else 0.0, seed=seed,
                wall_s=time.perf_counter() - t_start, threads=numba.get_num_threads())
@@ -106,13 +126,14 @@ def calibrate(E: float, domain: float, t_end: float, window: float, fast: bool,
 def write_table(data: dict) -> None:
     lines = ["# Calibration of E (calibrate_E.py)", "",
              "Median overlap / w in the central third (r < D/6) of a full colony, P = 1, "
-             "a_d = 4, Euler at the target E. Target: ~0.05 at D = 150. Step columns: the "
+             "a_d = 4, integrating at the target E (integrator column). Target: ~0.05 at D = 150. "
+             "Step columns: the "
              "largest displacement (units of w) and rotation (rad) of any agent in one step, "
              "and the fraction of steps turning some agent by > 0.05 rad (Euler chatter / "
              "instability; '-' = not recorded).", "",
-             "| protocol | D | E | dt | t_end | N | pair median | agent median | pairs "
-             "| max step / w | max step rad | steps > 0.05 rad | wall s |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| protocol | seed | D | E | integrator | dt | t_end | N | pair median "
+             "| agent median | pairs | max step / w | max step rad | steps > 0.05 rad | wall s |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     w = math.sqrt(0.5)
     for r in data["runs"].values():
         if "step_steps" in r:
@@ -121,8 +142,8 @@ def write_table(data: dict) -> None:
                   f"{r['step_large_rotation_steps'] / r['step_steps']:.2%}")
         else:
             st = "- | - | -"
-        lines.append(f"| {r['protocol']} | {r['domain']:g} | {r['E']:g} | "
-                     f"{r.get('dt', 1e-4):g} | {r['t_end']:.2f} | "
+        lines.append(f"| {r['protocol']} | {r.get('seed', 1)} | {r['domain']:g} | {r['E']:g} | "
+                     f"{r.get('integrator', 'euler')} | {r.get('dt', 1e-4):g} | {r['t_end']:.2f} | "
                      f"{r['N_mean']:.0f} | {r['median_pair_overlap_over_w']:.4f} | "
                      f"{r['median_agent_overlap_over_w']:.4f} | {r['n_pairs']} | {st} | "
                      f"{r['wall_s']:.0f} |")
@@ -140,7 +161,11 @@ def main(argv=None) -> int:
     ap.add_argument("--fast", action="store_true")
     ap.add_argument("--relax", type=float, default=0.3)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--dt", type=float, default=1e-4, help="Euler step at the target E")
+    ap.add_argument("--dt", type=float, default=1e-4, help="step at the target E")
+    ap.add_argument("--integrator", default="euler", help="integrator at the target E")
+    ap.add_argument("--P", type=float, default=1.0, help="pointiness (calibration: 1)")
+    ap.add_argument("--save-scene", action="store_true",
+                    help="store the final state in results/wp_scenes/")
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--table-only", action="store_true", help="rewrite the table from the json")
     args = ap.parse_args(argv)
@@ -156,9 +181,11 @@ def main(argv=None) -> int:
     data = json.loads(jpath.read_text()) if jpath.exists() else {"runs": {}}
     for E in args.E:
         r = calibrate(E, args.domain, t_end, args.window, args.fast, args.relax, args.seed,
-                      args.dt)
+                      args.dt, args.integrator, args.P, args.save_scene)
         r["code_version"] = code_version()
         key = f"{r['protocol']}-D{args.domain:g}-E{E:g}-dt{args.dt:g}-seed{args.seed}"
+        if args.integrator != "euler" or args.P != 1.0:
+            key += f"-{args.integrator}-P{args.P:g}"
         data["runs"][key] = r
         print(json.dumps(r), flush=True)
     jpath.write_text(json.dumps(data, indent=1))

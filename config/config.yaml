@@ -6,8 +6,9 @@ seed_base: 1
 model:
   # Contact stiffness. Measured (benchmarks/calibrate_E.py, P = 1, a_d = 4, median central pair
   # overlap): E = 1e4 gives 5.9 % of w at D = 40, 13.5 % at D = 80, 35 % at D = 150 (the centre
-  # pressure grows like R^2). MODEL.md's 5 % at D = 150 needs E ~ 1.4e5 (extrapolated; used by
-  # config/paper.yaml). Reduced-size runs keep the same overlap fraction at their own scale
+  # pressure grows like R^2); those D >= 80 runs were Euler-unstable. MODEL.md's 5 % at D = 150 is
+  # E = 1.8e5 (measured with rkc1: 5.1 % of w; the schema default, used by config/paper.yaml).
+  # Reduced-size runs keep the same overlap fraction at their own scale
   # instead: E = 1e4 is 5 % at D ~ 40 (3 % at D = 25). Softer E is not an option:
   # benchmarks/results/stiffness.md (20 % overlap lowers <s> by ~8 sigma).
   E: 1.0e+4

@@ -3,10 +3,13 @@
 run: paper
 seed_base: 1
 model:
-  # MODEL.md calibration: median central overlap ~5 % of w at D = 150. Extrapolated from the
-  # measured D = 40 runs (overlap ~ E^(-2/3) R^(4/3), benchmarks/results/calibrate_E.md); a
-  # relaxed D = 150 run at this E is still to be measured (issue "speed against error").
-  E: 1.4e+5
+  # MODEL.md calibration: median central overlap ~5 % of w at D = 150. Measured
+  # (benchmarks/calibrate_E.py --domain 150 --E 1.8e5 --integrator rkc1 --dt 1e-3, P = 1,
+  # a_d = 4, full colony from one founder, stationary window t in [10.37, 10.87]): median
+  # central pair overlap 0.0509 w (seed 1) and 0.0513 w (seed 2), ~15 600 contacts each
+  # (benchmarks/results/calibrate_E.md). Predicted beforehand from D = 40 by overlap ~ (p/E)^(2/3)
+  # with the centre pressure p ~ R^2.
+  E: 1.8e+5
 integrator:
   # provisional: rkc1 is the cheapest method measured at D = 40; at D = 150 no integrator has
   # been demonstrated yet (benchmarks/results/work_precision.md). Expect hours per cell.

@@ -46,7 +46,7 @@ properties:
     default: {}
     description: "physics of shared/MODEL.md"
     properties:
-      E: {type: number, exclusiveMinimum: 0, default: 1.0e+4, description: "contact stiffness (force = E sqrt(w) delta^1.5)"}
+      E: {type: number, exclusiveMinimum: 0, default: 1.8e+5, description: "contact stiffness (force = E sqrt(w) delta^1.5); default calibrated to a median central overlap of 5 % of w at D = 150 (measured 5.1 %, benchmarks/results/calibrate_E.md)"}
       sigma_g: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.2, description: "growth rates uniform in [1 - sigma_g, 1 + sigma_g]"}
       sigma_theta: {type: number, minimum: 0, default: 0.01, description: "daughter orientation noise (rad)"}
       kappa: {type: number, exclusiveMinimum: 0, default: 1.0, description: "friction anisotropy zeta_perp / zeta_par"}
@@ -56,8 +56,8 @@ properties:
     default: {}
     description: "time integrator (see microdomains.sim.integrators) and its step or tolerances"
     properties:
-      name: {type: string, enum: [euler, heun, adaptive, rkc1, rkc2], default: euler, description: "integrator name (microdomains.sim.integrators)"}
-      dt: {type: number, exclusiveMinimum: 0, default: 1.0e-4, description: "fixed step (euler, heun, rkc1, rkc2); initial trial step (adaptive); growth times"}
+      name: {type: string, enum: [euler, heun, adaptive, rkc1, rkc2], default: rkc1, description: "integrator name (microdomains.sim.integrators); default chosen by benchmarks/work_precision_d150.py"}
+      dt: {type: number, exclusiveMinimum: 0, default: 1.0e-3, description: "fixed step (euler, heun, rkc1, rkc2; Euler is stable only below 2 / lambda_max, ~5e-6 at the default E and D = 150); initial trial step (adaptive); growth times"}
       max_displacement: {type: number, exclusiveMinimum: 0, default: 0.01, description: "adaptive: hard cap of the displacement per accepted step (units of w)"}
       max_rotation: {type: number, exclusiveMinimum: 0, default: 0.01, description: "adaptive: hard cap of the rotation per accepted step (rad)"}
       rtol: {type: number, exclusiveMinimum: 0, default: 1.0e-3, description: "adaptive: local error tolerance per step (units of w for positions, rad for angles)"}

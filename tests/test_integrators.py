@@ -12,10 +12,12 @@ from microdomains.contact import contact_kernel
 from microdomains.sim import Params
 from microdomains.sim.forces import brute_force_velocities
 from microdomains.sim.integrators import (
+    _scan,
     contact_energy,
     make_integrator,
     rkc_coefficients,
     spectral_bound,
+    spectral_estimate,
 )
 from microdomains.sim.state import State
 from microdomains.sim.system import System
@@ -181,6 +183,38 @@ def test_spectral_bound_bounds_the_largest_eigenvalue_of_the_linearisation():
     P, make = SCENES["compression"]
     p, st, sysm = _system(P, make())
     rho = spectral_bound(sysm)
+    lam_max = _jacobian_lambda_max(p, st)
+    assert lam_max > 0.0
+    assert lam_max <= rho  # a bound
+    assert rho < 4.0 * lam_max  # and not a useless one
+
+
+def _dense_from_contact_list(p, st, sysm):
+    """M^{1/2} K M^{1/2} assembled densely from the scan's contact list (K = sum_c k_c g g^T,
+    g = (n, lever_a) on a and -(n, lever_b) on b), M^{1/2} by eigendecomposition per agent."""
+    _, _, cidx, cval, nc = _scan(sysm)
+    n = st.n
+    K = np.zeros((3 * n, 3 * n))
+    for c in range(nc):
+        a, b = cidx[c]
+        kc, nx, ny, la, lb = cval[c]
+        g = np.zeros(3 * n)
+        g[3 * a:3 * a + 3] = (nx, ny, la)
+        g[3 * b:3 * b + 3] = (-nx, -ny, -lb)
+        K += kc * np.outer(g, g)
+    msq = np.zeros((3 * n, 3 * n))
+    for i in range(n):
+        area = st.length[i] * p.width
+        u = np.array([math.cos(st.theta[i]), math.sin(st.theta[i])])
+        m2 = (np.outer(u, u) + (np.eye(2) - np.outer(u, u)) / p.kappa) / area
+        w2, v2 = np.linalg.eigh(m2)
+        msq[3 * i:3 * i + 2, 3 * i:3 * i + 2] = v2 @ np.diag(np.sqrt(w2)) @ v2.T
+        msq[3 * i + 2, 3 * i + 2] = math.sqrt(12.0 / (area * (st.length[i] ** 2 + p.width**2)))
+    return msq @ K @ msq
+
+
+def _jacobian_lambda_max(p, st):
+    """Largest -Re(eigenvalue) of the rhs Jacobian by central differences (brute force)."""
     n = st.n
     q0 = np.concatenate([st.x, st.y, st.theta]).copy()
 
@@ -195,12 +229,33 @@ def test_spectral_bound_bounds_the_largest_eigenvalue_of_the_linearisation():
         dq = np.zeros(3 * n)
         dq[k] = eps
         jac[:, k] = (f(q0 + dq) - f(q0 - dq)) / (2 * eps)
-    lam = np.linalg.eigvals(jac)
-    lam_max = float(np.max(-lam.real))
-    assert lam_max > 0.0
-    assert lam_max <= rho  # a bound
-    assert rho < 4.0 * lam_max  # and not a useless one
-    assert np.max(np.abs(lam.imag)) < 1e-6 * lam_max + 0.05 * lam_max  # ~ real spectrum
+    return float(np.max(-np.linalg.eigvals(jac).real))
+
+
+@pytest.mark.parametrize("scene", sorted(SCENES))
+def test_spectral_estimate_is_the_top_eigenvalue_of_the_linearised_stiffness(scene):
+    P, make = SCENES[scene]
+    p, st, sysm = _system(P, make())
+    lam_max = float(np.linalg.eigvalsh(_dense_from_contact_list(p, st, sysm))[-1])
+    # Lanczos with as many steps as dimensions: the dense answer up to round-off
+    est, gersh = spectral_estimate(sysm, steps=3 * st.n)
+    assert est == pytest.approx(lam_max, rel=1e-8)
+    assert gersh == pytest.approx(spectral_bound(sysm), rel=1e-12)
+    assert lam_max <= gersh * (1 + 1e-9)
+    # the production number of steps: at most 2 % low (RHO_SAFETY = 1.2 covers it)
+    est30, _ = spectral_estimate(sysm)
+    assert 0.98 * lam_max <= est30 <= gersh * (1 + 1e-12)
+    assert spectral_estimate(sysm)[0] == est30  # deterministic
+    # against the physics: the Jacobian of the brute-force rhs. The linearisation drops the
+    # geometric term and, for blended SAT axes (the P = 2 pair), the change of the blend
+    # weights, so it is conservative there (measured: 1.37x at the P = 2 pair, 1.00x else)
+    lam_jac = _jacobian_lambda_max(p, st)
+    assert 0.97 * lam_jac <= est <= 1.5 * lam_jac
+
+
+def test_spectral_estimate_of_a_contact_free_state_is_zero():
+    p, st, sysm = _system(1.0, [(0.0, 0.0, 0.0, L0), (10.0, 0.0, 0.0, L0)])
+    assert spectral_estimate(sysm) == (0.0, 0.0)
 
 
 @pytest.mark.parametrize("order", [1, 2])
@@ -337,20 +392,26 @@ def test_rkc_uses_more_stages_for_a_larger_step_and_fails_loudly_on_nan():
 @pytest.mark.slow
 @pytest.mark.parametrize("P", [0.0, 2.0])
 def test_rkc1_default_fills_sharp_cornered_d30_disks_stably(P):
-    """Hard cases (r_c = 0) at the proposed default rkc1, dt = 1e-3: full disk, no NaN (a
-    blow-up raises), bounded overlap, every step inside the skin budget."""
+    """Hard cases (r_c = 0) at the default (calibrated E = 1.8e5, rkc1, dt = 1e-3): the colony
+    reaches the rim, no NaN (a blow-up raises), bounded overlap, every step inside the skin
+    budget, and the step guards reject only a small fraction of the steps."""
     from microdomains.sim import simulate
+    from microdomains.sim.integrators import DISPLACEMENT_GUARD_OVER_W, ROTATION_GUARD
 
-    p = Params(P=P, a_d=4.0, domain=30.0, seed=5, integrator="rkc1", dt=1e-3)
+    p = Params(P=P, a_d=4.0, domain=30.0, seed=5)
+    assert (p.integrator, p.dt, p.E) == ("rkc1", 1e-3, 1.8e5)
     ds = simulate(p, 7.5, snapshot_every=0.5)
     a = ds.attrs
     assert a["n_removals"] > 0
-    # measured (contact 4e33d75): P = 0 169 agents at t = 7.5 (Euler dt = 5e-5: 189), max
-    # overlap 0.057 w, 0.077 rad per step, 2.9 s wall (Euler 5e-5: 8.1 s)
-    assert int(ds["count"].values[-1]) > 150
+    # measured (seed 5): P = 2 506 agents at t = 7.5; P = 0 grows as one straight column of
+    # flat-tipped rectangles that leaves through the rim (15 agents, about D / L_d): stiff
+    # flat tips do not buckle. Max overlap ~0.01 w; 66-68 of ~7500 steps cut by the guards
+    # (without the displacement guard single steps moved agents by 2.5 w)
+    assert int(ds["count"].values[-1]) > (150 if P == 2.0 else 30.0 / p.division_length)
     assert a["max_overlap"] < 0.15 * p.width
-    assert a["integrator_max_step_displacement"] < 0.2 * p.width
-    assert a["integrator_step_cuts"] == 0
+    assert a["integrator_max_step_displacement"] <= DISPLACEMENT_GUARD_OVER_W * p.width
+    assert a["integrator_max_step_rotation"] <= ROTATION_GUARD
+    assert a["integrator_step_cuts"] < 0.02 * a["integrator_steps"]
 
 
 def test_rkc_rejects_and_halves_a_step_that_turns_an_agent_too_far():

@@ -19,7 +19,7 @@ PS = [0.0, 0.5, 1.0, 1.5, 2.0]
 
 
 def test_growth_single_agent_follows_exponential_law_and_divides_at_ln2_over_g():
-    p = Params(P=1.0, a_d=4.0, domain=50.0, seed=11, dt=1e-3)
+    p = Params(P=1.0, a_d=4.0, domain=50.0, seed=11, integrator="euler", dt=1e-3)
     ds = simulate(p, t_end=0.9, snapshot_every=0.05)
     counts = ds["count"].values
     rng = np.random.Generator(np.random.PCG64(p.seed))  # the founder's draws (run.py)
@@ -46,8 +46,8 @@ def _population_growth_rate(sigma_g: float) -> float:
 
 def test_number_of_agents_grows_as_exp_t_averaged_over_seeds():
     # soft contacts and a large step: the counting law does not depend on the mechanics
-    runs = [simulate(Params(P=1.0, domain=1e3, seed=s, E=1.0, dt=1e-2), t_end=5.0,
-                     snapshot_every=0.5) for s in range(12)]
+    runs = [simulate(Params(P=1.0, domain=1e3, seed=s, E=1.0, integrator="euler", dt=1e-2),
+                     t_end=5.0, snapshot_every=0.5) for s in range(12)]
     t = runs[0]["time"].values
     mean_n = np.mean([r["count"].values for r in runs], axis=0)
     sel = t >= 2.0
@@ -102,7 +102,7 @@ def test_division_noise_rotates_daughters_and_draws_new_growth_rates():
 
 
 def _two_agents(P, kappa, a, b):
-    p = Params(P=P, a_d=4.0, domain=100.0, kappa=kappa, dt=1e-6)
+    p = Params(P=P, a_d=4.0, domain=100.0, kappa=kappa, E=1.0e4, integrator="euler", dt=1e-6)
     st = State()
     st.add_agents(x=np.array([a[0], b[0]]), y=np.array([a[1], b[1]]),
                   theta=np.array([a[2], b[2]]), length=np.array([a[3], b[3]]),
@@ -171,7 +171,7 @@ def test_symmetric_contacts_do_not_rotate(P, scene):
 
 def _relax_pair(name: str, h: float, t_end: float = 2e-4):
     """Two overlapping rods at an angle relax without growth; returns (x, y, theta) at t_end."""
-    p = Params(P=1.0, a_d=4.0, domain=100.0, kappa=2.0, dt=h, integrator=name)
+    p = Params(P=1.0, a_d=4.0, domain=100.0, kappa=2.0, E=1.0e4, dt=h, integrator=name)
     w = p.width
     _, st, sysm = _two_agents(1.0, 2.0, (0.0, 0.0, 0.2, 2.4), (0.3, 0.85 * w, -0.15, 2.0))
     sysm.params = p

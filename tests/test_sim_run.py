@@ -11,7 +11,7 @@ from microdomains.cli import main
 from microdomains.sim import Params, SimulationInterrupted, simulate
 from microdomains.trajectory import AGENT_VARS, open_trajectory
 
-SMALL = Params(P=1.0, a_d=4.0, domain=12.0, seed=4)
+SMALL = Params(P=1.0, a_d=4.0, domain=12.0, seed=4)  # the default E and integrator (rkc1)
 T_END = 5.0  # the D = 12 disk fills at t ~ 4: removals happen
 EVERY = 0.25
 
@@ -37,7 +37,7 @@ def test_output_is_a_valid_trajectory_with_provenance(small_run):
                 "integrator", "dt", "width", "code_version", "integrator_steps",
                 "wall_time_s", "n_divisions", "n_removals", "max_overlap"):
         assert key in traj.attrs, key
-    assert traj.attrs["integrator"] == "euler" and traj.attrs["seed"] == SMALL.seed
+    assert traj.attrs["integrator"] == "rkc1" and traj.attrs["seed"] == SMALL.seed
     assert traj.attrs["n_removals"] > 0  # the disk filled
     assert traj.frame(-1)["overlap"].max() > 0
     assert not out.with_name(out.name + ".ckpt").exists()
@@ -125,7 +125,7 @@ def test_checkpoint_of_other_parameters_is_refused(tmp_path):
     p = SMALL.replace(domain=8.0)
     with pytest.raises(SimulationInterrupted):
         simulate(p, 2.0, out=out, checkpoint_minutes=1e-9, stop_after_checkpoints=1)
-    with pytest.raises(ValueError, match=r"different parameters \(E: checkpoint 10000.0"):
+    with pytest.raises(ValueError, match=r"different parameters \(E: checkpoint 180000.0"):
         simulate(p.replace(E=2e4), 2.0, out=out)
     with pytest.raises(ValueError, match="snapshot_every"):
         simulate(p, 2.0, snapshot_every=0.25, out=out)
@@ -147,6 +147,20 @@ def test_checkpoint_of_other_parameters_is_refused(tmp_path):
 def test_bad_parameters_raise_naming_key_value_and_range(kwargs, message):
     with pytest.raises(ValueError, match=message):
         Params(**kwargs)
+
+
+def test_params_defaults_are_the_schema_defaults():
+    from dataclasses import fields
+
+    from microdomains.sim.params import _CONFIG_KEYS
+    from microdomains.workflow import load_schema
+
+    props = load_schema()["properties"]
+    defaults = {f.name: f.default for f in fields(Params)}
+    for (section, key), field in _CONFIG_KEYS.items():
+        assert props[section]["properties"][key]["default"] == defaults[field], (section, key)
+    # the calibrated stiffness and the integrator chosen by the work-precision study
+    assert (Params().E, Params().integrator, Params().dt) == (1.8e5, "rkc1", 1e-3)
 
 
 def test_bad_run_arguments_and_config_keys_raise():
@@ -210,7 +224,7 @@ def test_sharp_cornered_colonies_fill_a_d30_disk_stably(P, dt):
     P = 0 colonies grow as long columns that leave through the rim, so at t = 7.5 they hold
     fewer agents (~190) than a packed disk (~470): the count threshold is 150.
     """
-    p = Params(P=P, a_d=4.0, domain=30.0, seed=5, dt=dt)
+    p = Params(P=P, a_d=4.0, domain=30.0, seed=5, E=1.0e4, integrator="euler", dt=dt)
     ds = simulate(p, 7.5, snapshot_every=0.5)
     a = ds.attrs
     assert a["n_removals"] > 0  # the colony has reached the rim
@@ -222,7 +236,7 @@ def test_sharp_cornered_colonies_fill_a_d30_disk_stably(P, dt):
 
 
 def test_heun_run_resumes_bit_identically_too(tmp_path):
-    p = SMALL.replace(integrator="heun", dt=2e-4, domain=10.0)
+    p = SMALL.replace(integrator="heun", dt=2e-4, domain=10.0, E=1.0e4)
     ref = simulate(p, 3.0, snapshot_every=0.5)
     out = tmp_path / "h.nc"
     with pytest.raises(SimulationInterrupted):

@@ -42,6 +42,11 @@ ROTATION_WARN = 0.05
 #: a D = 150 scene at E = 1e4, dt = 1e-3: single steps turning agents by 6.8 rad (rkc1) and
 #: 42 rad (rkc2) without the guard)
 ROTATION_GUARD = 0.5
+#: ... or moves an agent further than this many widths (the Verlet skin is 0.4 w: a larger
+#: step can pass a neighbour it never saw). The linear bound does not cover contacts that
+#: change within the step: at the calibrated E = 1.8e5, P = 0, D = 30, rkc1 dt = 1e-3 moved
+#: single agents by 2.5 w in one step without this guard (0.035 w at E = 1e4)
+DISPLACEMENT_GUARD_OVER_W = 0.2
 #: damping of RKC1 (Verwer et al. 1990: 0.05 keeps |R| <= 1 - eps/3 inside the interval)
 RKC1_DAMPING = 0.05
 #: damping of RKC2 (Sommeijer, Shampine & Verwer 1997)
@@ -220,14 +225,17 @@ def _mobility_along(nx, ny, cx, ux, uy, area, inv_kappa, inv_j):
 
 
 @njit
-def _contact_scan(P, w, E, kappa, x, y, theta, length, alive, pi, pj, row):
-    """Overlap energy and block-Gershgorin row sums of the linearised dynamics.
+def _contact_scan(P, w, E, kappa, x, y, theta, length, alive, pi, pj, row, cidx, cval):
+    """Overlap energy, block-Gershgorin row sums and the contact list of the linearisation.
 
     For every manifold point c of the pairs (pi[k], pj[k]) with overlap delta_c > 0:
     U += (2/5) E sqrt(w) delta_c^{5/2} (the potential of f = E sqrt(w) delta^{3/2}), and
     with the contact stiffness k_c = (3/2) E sqrt(w) delta_c^{1/2} and mu_{c,i} = g_i^T M_i g_i
     (g_i the gradient of delta_c in agent i's coordinates, M_i its mobility):
     row[i] += k_c (mu_{c,i} + sqrt(mu_{c,i} mu_{c,j})). ``row`` (n,) is overwritten.
+    Contact c is stored as cidx[c] = (a, b) and cval[c] = (k_c, n_x, n_y, lever_a, lever_b)
+    with d delta_c = n.(dr_a - dr_b) + lever_a dtheta_a - lever_b dtheta_b (capacity: two
+    rows per pair). Returns (U, number of contacts).
     """
     for i in range(len(row)):
         row[i] = 0.0
@@ -235,6 +243,7 @@ def _contact_scan(P, w, E, kappa, x, y, theta, length, alive, pi, pj, row):
     inv_kappa = 1.0 / kappa
     sw = math.sqrt(w)
     energy = 0.0
+    nc = 0
     for q in range(len(pi)):
         a = pi[q]
         b = pj[q]
@@ -266,19 +275,129 @@ def _contact_scan(P, w, E, kappa, x, y, theta, length, alive, pi, pj, row):
             cross = math.sqrt(mua * mub)
             row[a] += kc * (mua + cross)
             row[b] += kc * (mub + cross)
-    return energy
+            cidx[nc, 0] = a
+            cidx[nc, 1] = b
+            cval[nc, 0] = kc
+            cval[nc, 1] = nx
+            cval[nc, 2] = ny
+            cval[nc, 3] = ca
+            cval[nc, 4] = cb
+            nc += 1
+    return energy, nc
 
 
-def _scan(system) -> tuple[float, np.ndarray]:
-    """(U, row sums) for the current state; the neighbour list must be valid (prepare())."""
+@njit
+def _sqrt_mobility(kappa, w, theta, length, alive, out):
+    """Per agent (sqrt(1/A), sqrt(1/(kappa A)), sqrt(1/J), cos, sin): the factors of M^{1/2}
+    (zero for dead slots); ``out`` (n, 5) is overwritten."""
+    for i in range(len(theta)):
+        if alive[i]:
+            area = length[i] * w
+            out[i, 0] = math.sqrt(1.0 / area)
+            out[i, 1] = math.sqrt(1.0 / (kappa * area))
+            out[i, 2] = math.sqrt(12.0 / (area * (length[i] * length[i] + w * w)))
+        else:
+            out[i, 0] = out[i, 1] = out[i, 2] = 0.0
+        out[i, 3] = math.cos(theta[i])
+        out[i, 4] = math.sin(theta[i])
+
+
+@njit
+def _apply_sqrt_mobility(sm, v, out):
+    """out = M^{1/2} v for v laid out as (n, 3) = (x, y, theta) per agent."""
+    for i in range(sm.shape[0]):
+        ux = sm[i, 3]
+        uy = sm[i, 4]
+        par = ux * v[i, 0] + uy * v[i, 1]
+        px = par * ux
+        py = par * uy
+        out[i, 0] = sm[i, 0] * px + sm[i, 1] * (v[i, 0] - px)
+        out[i, 1] = sm[i, 0] * py + sm[i, 1] * (v[i, 1] - py)
+        out[i, 2] = sm[i, 2] * v[i, 2]
+
+
+@njit
+def _stiffness_matvec(sm, cidx, cval, nc, v, z, out):
+    """out = M^{1/2} K M^{1/2} v, K = sum_c k_c g_c g_c^T (z: scratch of v's shape)."""
+    _apply_sqrt_mobility(sm, v, z)
+    y = np.zeros_like(v)
+    for c in range(nc):
+        a = cidx[c, 0]
+        b = cidx[c, 1]
+        nx = cval[c, 1]
+        ny = cval[c, 2]
+        g = (nx * (z[a, 0] - z[b, 0]) + ny * (z[a, 1] - z[b, 1])
+             + cval[c, 3] * z[a, 2] - cval[c, 4] * z[b, 2])
+        f = cval[c, 0] * g
+        y[a, 0] += f * nx
+        y[a, 1] += f * ny
+        y[a, 2] += f * cval[c, 3]
+        y[b, 0] -= f * nx
+        y[b, 1] -= f * ny
+        y[b, 2] -= f * cval[c, 4]
+    _apply_sqrt_mobility(sm, y, out)
+
+
+@njit
+def _dot3(a, b):
+    acc = 0.0
+    for i in range(a.shape[0]):
+        acc += a[i, 0] * b[i, 0] + a[i, 1] * b[i, 1] + a[i, 2] * b[i, 2]
+    return acc
+
+
+@njit
+def _lanczos(sm, cidx, cval, nc, v0, m, alpha, beta):
+    """Lanczos (three-term recurrence, local reorthogonalisation) on S = M^{1/2} K M^{1/2}
+    from v0 (unit norm, (n, 3)): fills alpha[:k], beta[:k] (beta[k-1] is the norm of the last
+    residual) and returns k <= m (fewer at an invariant subspace, beta <= 1e-12 |alpha|).
+    Without full reorthogonalisation converged Ritz values may reappear as copies, but the
+    top Ritz value stays a Ritz value of S (Paige), which is all that is used."""
+    n = v0.shape[0]
+    v = v0.copy()
+    v_prev = np.zeros((n, 3))
+    z = np.empty((n, 3))
+    u = np.empty((n, 3))
+    b_prev = 0.0
+    k = 0
+    for j in range(m):
+        _stiffness_matvec(sm, cidx, cval, nc, v, z, u)
+        a = _dot3(v, u)
+        for i in range(n):
+            for d in range(3):
+                u[i, d] -= a * v[i, d] + b_prev * v_prev[i, d]
+        # one local reorthogonalisation against v (round-off of the recurrence)
+        c = _dot3(v, u)
+        for i in range(n):
+            for d in range(3):
+                u[i, d] -= c * v[i, d]
+        alpha[j] = a + c
+        nrm = math.sqrt(_dot3(u, u))
+        beta[j] = nrm
+        k = j + 1
+        if nrm <= 1e-12 * max(abs(alpha[j]), 1e-300):
+            break
+        for i in range(n):
+            for d in range(3):
+                v_prev[i, d] = v[i, d]
+                v[i, d] = u[i, d] / nrm
+        b_prev = nrm
+    return k
+
+
+def _scan(system) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, int]:
+    """(U, row sums, contact index, contact values, number of contacts) for the current
+    state; the neighbour list must be valid (prepare())."""
     s = system.state
     p = system.params
     nl = system.nlist
     pi, pj = _expand_pairs(nl.order, nl.start, nl.nbr, nl.twin)
     row = np.empty(s.n)
-    u = _contact_scan(p.P, system.width, p.E, p.kappa, s.x, s.y, s.theta, s.length, s.alive,
-                      pi, pj, row)
-    return float(u), row
+    cidx = np.empty((2 * len(pi), 2), np.int64)
+    cval = np.empty((2 * len(pi), 5))
+    u, nc = _contact_scan(p.P, system.width, p.E, p.kappa, s.x, s.y, s.theta, s.length,
+                          s.alive, pi, pj, row, cidx, cval)
+    return float(u), row, cidx, cval, int(nc)
 
 
 def contact_energy(system) -> float:
@@ -298,6 +417,46 @@ def spectral_bound(system) -> float:
     system.prepare()
     row = _scan(system)[1]
     return float(row.max()) if len(row) else 0.0
+
+
+#: Lanczos steps of :func:`spectral_estimate`: top Ritz value + residual within 1 % of the
+#: converged value after 10-20 steps on grown D = 40 (E = 1e4) and D = 150 (E = 1.8e5) scenes
+#: (0.6 % high at 20 steps at D = 150, where Gershgorin is 2.16x the converged value)
+LANCZOS_STEPS = 20
+#: seed of the (deterministic) Lanczos start vector: same state, same estimate
+LANCZOS_SEED = 20261214
+
+
+def spectral_estimate(system, steps: int = LANCZOS_STEPS) -> tuple[float, float]:
+    """``(estimate, gershgorin)``: the spectral radius of M K (see :func:`spectral_bound`) by
+    ``steps`` Lanczos steps on the symmetric M^{1/2} K M^{1/2} (the top Ritz value plus its
+    residual bound |beta_k y_k|, so it approaches lambda_max from below and the residual
+    covers the remaining gap; never above the Gershgorin bound, which is returned too).
+    Deterministic (fixed start vector, serial reductions). Calls ``system.prepare()``."""
+    from scipy.linalg import eigh_tridiagonal
+
+    system.prepare()
+    _, row, cidx, cval, nc = _scan(system)
+    gersh = float(row.max()) if len(row) else 0.0
+    st = system.state
+    if nc == 0 or gersh <= 0.0:
+        return 0.0, gersh
+    sm = np.empty((st.n, 5))
+    _sqrt_mobility(system.params.kappa, system.width, st.theta, st.length, st.alive, sm)
+    v0 = np.random.default_rng(LANCZOS_SEED).standard_normal((st.n, 3))
+    v0[~st.alive.astype(bool)] = 0.0
+    v0 /= np.linalg.norm(v0)
+    m = max(1, min(int(steps), 3 * st.n))
+    alpha = np.zeros(m)
+    beta = np.zeros(m)
+    k = _lanczos(sm, cidx, cval, nc, v0, m, alpha, beta)
+    if k == 1:
+        theta_top, resid = alpha[0], beta[0]
+    else:
+        vals, vecs = eigh_tridiagonal(alpha[:k], beta[:k - 1])
+        theta_top = vals[-1]
+        resid = abs(beta[k - 1] * vecs[-1, -1])
+    return float(min(theta_top + resid, gersh)), gersh
 
 
 def _copy3(vals) -> np.ndarray:
@@ -469,11 +628,13 @@ class _RKC(Integrator):
 
         s = smallest s >= s_min with beta(s) >= RHO_SAFETY * h * rho,
 
-    rho = :func:`spectral_bound` (block Gershgorin bound of the linearisation, no iteration),
+    rho = :func:`spectral_estimate` (Lanczos on the linearisation; RHO_METHOD = "gershgorin":
+    the block Gershgorin bound :func:`spectral_bound`, ~2.4x larger, ~1.55x the stages),
     refreshed every RHO_REFRESH_STEPS steps, when the number of agent slots changed by more
     than RHO_REFRESH_GROWTH, or after a neighbour-list rebuild. If more than S_MAX stages
     would be needed, the step is shortened (counted in ``step_cuts``). A step that turns an
-    agent by more than ROTATION_GUARD is rejected and halved (``rejected_steps``,
+    agent by more than ROTATION_GUARD or moves one by more than DISPLACEMENT_GUARD_OVER_W * w
+    is rejected and halved (``rejected_steps``,
     ``step_cuts``; a run fails loudly after MAX_REJECTIONS_PER_RUN of them). Stats: ``stages``
     (total), ``stages_max``, ``rho_refreshes``, ``rho`` (last bound). Stable where the
     linearisation's spectrum lies in [-beta, 0] (real, since M K is similar to the symmetric
@@ -481,7 +642,10 @@ class _RKC(Integrator):
     """
 
     order: ClassVar[int] = 1
-    #: margin on the spectral bound (nonlinearity between refreshes, geometric stiffness)
+    #: how rho is found: "lanczos" (:func:`spectral_estimate`, default) or "gershgorin"
+    #: (:func:`spectral_bound`, an upper bound, ~2.4x the largest eigenvalue on grown scenes)
+    RHO_METHOD: ClassVar[str] = "lanczos"
+    #: margin on rho (nonlinearity between refreshes, geometric stiffness, Lanczos error)
     RHO_SAFETY = 1.2
     #: refresh the bound at least every this many steps
     RHO_REFRESH_STEPS = 10
@@ -509,11 +673,19 @@ class _RKC(Integrator):
     def _rho(self, system) -> float:
         st = self._stats
         n = system.state.n
+        # the Gershgorin bound is refreshed after every list rebuild (a new contact can raise
+        # a row sum at once); the Lanczos estimate, a global quantity costing ~20 rhs-worth
+        # of work less often: new contacts start with zero overlap and stiffness
+        rebuilt = (self.RHO_METHOD != "lanczos"
+                   and system.nlist.n_builds != st["rho_builds"])
         stale = (st["rho"] < 0.0 or st["rho_age"] >= self.RHO_REFRESH_STEPS
                  or abs(n - st["rho_n"]) > self.RHO_REFRESH_GROWTH * max(st["rho_n"], 1.0)
-                 or system.nlist.n_builds != st["rho_builds"])
+                 or rebuilt)
         if stale:
-            rho = spectral_bound(system)
+            if self.RHO_METHOD == "lanczos":
+                rho = spectral_estimate(system)[0]
+            else:
+                rho = spectral_bound(system)
             if not math.isfinite(rho):
                 raise FloatingPointError("rkc: non-finite spectral bound; the state blew up")
             st.update(rho=rho, rho_n=float(n), rho_age=0.0,
@@ -564,7 +736,7 @@ class _RKC(Integrator):
                     y_new += (1.0 - c["mu"][j] - c["nu"][j]) * y0 + (c["gt"][j] * h) * f0
                 y_prev2, y_prev = y_prev, y_new
             disp, rot = _step_extent(y_prev - y0)
-            if rot <= ROTATION_GUARD:
+            if rot <= ROTATION_GUARD and disp <= DISPLACEMENT_GUARD_OVER_W * system.width:
                 break
             # nonlinear failure (the linear bound does not see a contact that changes within
             # the step): reject, halve the step, keep the stages for the new step
@@ -572,7 +744,8 @@ class _RKC(Integrator):
             if self._stats["rejected_steps"] > self.MAX_REJECTIONS_PER_RUN:
                 raise FloatingPointError(
                     f"{self.name}: more than {self.MAX_REJECTIONS_PER_RUN} steps turned an "
-                    f"agent by > {ROTATION_GUARD} rad; use a smaller integrator.dt")
+                    f"agent by > {ROTATION_GUARD} rad or moved one by > "
+                    f"{DISPLACEMENT_GUARD_OVER_W} w; use a smaller integrator.dt")
             h *= 0.5
             cut = True
             self._stats["step_cuts"] += 1

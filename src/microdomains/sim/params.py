@@ -58,13 +58,13 @@ class Params:
     P: float = 1.0
     a_d: float = 4.0
     domain: float = 150.0
-    E: float = 1.0e4
+    E: float = 1.8e5
     seed: int = 0
     sigma_g: float = 0.2
     sigma_theta: float = 0.01
     kappa: float = 1.0
-    integrator: str = "euler"
-    dt: float = 1.0e-4
+    integrator: str = "rkc1"
+    dt: float = 1.0e-3
     max_displacement: float = 0.01
     max_rotation: float = 0.01
     rtol: float = 1.0e-3

@@ -1,0 +1,484 @@
+"""Work-precision study at the paper's size: D = 150 full disks at the calibrated stiffness.
+
+Issue 9 asks for the cheapest integrator setting whose observable error is below a fifth of
+the statistical uncertainty of a paper cell, at D = 150. Everything here is measured by this
+script on scenes grown by the production protocol:
+
+1. Scenes: P = 1, a_d = 4, D = 150, E = 1.8e5 (the calibrated default: median central overlap
+   5.1 % of w), grown from one founder with rkc1 dt = 1e-3 to t = 10.87 (the disk is full at
+   t ~ 10) by ``calibrate_E.py --save-scene`` (one scene per seed in results/wp_scenes/).
+2. Windows: from each scene, ``--discard`` then ``--window`` time units with growth,
+   division and removal on, snapshots every ``--every``, per setting. Observables per window:
+   mean cluster size <s>, area-weighted mean <s>_A, area fraction in clusters s > 10
+   (A10), and the pooled p(s) (log bins, 10 per decade).
+3. Reference and error: every window of the Lanczos rkc1 settings is fitted by
+   y = a_seed + b dt (first order in dt; seed offsets), so err(dt) = b dt +- se(b) dt and
+   a_seed is the dt -> 0 reference (a two-point Richardson extrapolation amplified the window
+   noise too much). The residual scatter is the noise of one window; a paper cell's
+   uncertainty (3 replicates x 19 stationary time units) is estimated from it assuming
+   independent windows, and from a full cell's frame series when ``--cell`` is given.
+4. Cost (``--phase cost``, run on a quiet machine): wall time per simulated time unit of each
+   setting over ``--cost-span`` from the first seed's scene (2 threads unless --threads), the
+   rhs evaluations per time unit, and explicit Euler's cost at its linear stability limit
+   2 / lambda_max (lambda_max by Lanczos on the scene), measured over ``--euler-span``: any
+   converged Euler step is at most this large, so the ratio is a lower bound of the speed-up.
+   The windows' own wall times are kept too (they ran beside other jobs).
+5. Short-horizon trajectory error after ``--horizon`` from the scene (ids of agents that did
+   not divide), against rkc1 at dt = 2.5e-5.
+
+Usage: python benchmarks/work_precision_d150.py [--seeds 1 2] [--phase windows|cost|all]
+       [--append] [--table-only] [--cell results/.../seed3.nc]
+Writes benchmarks/results/work_precision_d150.md + .json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from microdomains.provenance import atomic_path, code_version
+from microdomains.sim import Params
+from microdomains.sim.integrators import spectral_estimate
+from microdomains.sim.run import _Run
+from microdomains.sim.state import State
+from microdomains.stats import histogram_sizes, log_bin_edges
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from calibrate_E import scene_file  # noqa: E402
+from work_precision import copy_state, observe  # noqa: E402
+
+RESULTS = Path(__file__).resolve().parent / "results"
+E_DEFAULT = 1.8e5
+SKIN_OVER_W = 0.4
+#: (label, integrator, params, RHO_METHOD or None)
+#: (dt = 1e-2 is not in the list: the rotation guard rejected more steps than it accepted,
+#: 21 of 17 in 0.04 time units, ~1500 s per time unit; measured once with this scene)
+SETTINGS = [
+    ("rkc1 dt=0.003", "rkc1", {"dt": 3e-3}, None),
+    ("rkc1 dt=0.001", "rkc1", {"dt": 1e-3}, None),
+    ("rkc1 dt=0.001 gershgorin", "rkc1", {"dt": 1e-3}, "gershgorin"),
+    ("rkc1 dt=0.0003", "rkc1", {"dt": 3e-4}, None),
+]
+#: the two smallest steps, extrapolated to dt -> 0 (first order)
+REFERENCE = [("rkc1 dt=0.0002", "rkc1", {"dt": 2e-4}, None),
+             ("rkc1 dt=0.0001", "rkc1", {"dt": 1e-4}, None)]
+TRAJ_REF = ("rkc1 dt=2.5e-05", "rkc1", {"dt": 2.5e-5}, None)
+#: clusters larger than this (units of newborn area) count in the A10 observable
+A10_SIZE = 10.0
+
+
+def load_scene(P: float, D: float, E: float, seed: int) -> State:
+    path = scene_file(P, D, E, seed)
+    if not path.exists():
+        raise FileNotFoundError(
+            f"{path} is missing: grow it with `python benchmarks/calibrate_E.py --domain {D:g} "
+            f"--E {E:g} --integrator rkc1 --dt 1e-3 --seed {seed} --save-scene`")
+    with np.load(path) as z:
+        return State.from_arrays({k: z[k] for k in z.files})
+
+
+def make_run(P, D, E, seed, scene, name, kw, rho_method):
+    p = Params(P=P, a_d=4.0, domain=D, E=E, seed=seed + 1000, integrator=name, **kw)
+    run = _Run.from_state(p, copy_state(scene), SKIN_OVER_W * p.width)
+    if rho_method is not None:
+        run.integrator.RHO_METHOD = rho_method
+    return p, run
+
+
+def observables(sizes: np.ndarray) -> dict:
+    total = float(sizes.sum())
+    return {"mean": float(sizes.mean()), "amean": float((sizes**2).sum() / total),
+            "a10": float(sizes[sizes > A10_SIZE].sum() / total)}
+
+
+def window(P, D, E, seed, scene, setting, discard, length, every, edges):
+    lab, name, kw, rho_method = setting
+    p, run = make_run(P, D, E, seed, scene, name, kw, rho_method)
+    t = run.advance(scene.t, scene.t + discard)
+    frames = []
+    w0 = time.perf_counter()
+    ev0 = run.integrator.stats()["rhs_evals"]
+    t_end = t + length
+    while t < t_end - 1e-9:
+        t = run.advance(t, min(t + every, t_end))
+        frames.append(observe(P, p.width, run.state))
+    wall = time.perf_counter() - w0
+    st = run.integrator.stats()
+    sizes = np.concatenate(frames)
+    counts, _, _ = histogram_sizes(sizes, edges)
+    per_frame = [observables(f) for f in frames]
+    return {"setting": lab, "seed": seed, "N": int(run.state.n_alive),
+            "wall_per_time": wall / length,
+            "rhs_per_time": (st["rhs_evals"] - ev0) / length,
+            "rejected_steps": st["rejected_steps"], "max_step_rotation": st["max_step_rotation"],
+            "large_rotation_steps": st["large_rotation_steps"], "steps": st["steps"],
+            "stages_max": st.get("stages_max", 1.0),
+            **observables(sizes), "counts": counts.tolist(),
+            "frames": {k: [f[k] for f in per_frame] for k in ("mean", "amean", "a10")}}
+
+
+def euler_cost(P, D, E, seed, scene, span):
+    """Wall time per time unit of Euler at 2 / lambda_max (lambda_max by Lanczos)."""
+    p, run = make_run(P, D, E, seed, scene, "rkc1", {"dt": 1e-3}, None)
+    run.system.prepare()
+    lam, gersh = spectral_estimate(run.system, steps=60)
+    dt = 2.0 / lam
+    p, run = make_run(P, D, E, seed, scene, "euler", {"dt": dt}, None)
+    w0 = time.perf_counter()
+    run.advance(scene.t, scene.t + span)
+    wall = time.perf_counter() - w0
+    st = run.integrator.stats()
+    return {"seed": seed, "lambda_max": lam, "gershgorin": gersh, "dt": dt, "span": span,
+            "wall_per_time": wall / span, "steps": st["steps"],
+            "max_step_rotation": st["max_step_rotation"]}
+
+
+def cost(P, D, E, seed, scene, setting, span):
+    """Wall time and rhs evaluations per time unit over ``span`` from the scene (after a
+    warm-up step, so compilation is not counted)."""
+    lab, name, kw, rho_method = setting
+    p, run = make_run(P, D, E, seed, scene, name, kw, rho_method)
+    t = run.advance(scene.t, scene.t + 0.01)
+    ev0 = run.integrator.stats()["rhs_evals"]
+    w0 = time.perf_counter()
+    run.advance(t, t + span)
+    wall = time.perf_counter() - w0
+    return {"setting": lab, "seed": seed, "span": span, "wall_per_time": wall / span,
+            "rhs_per_time": (run.integrator.stats()["rhs_evals"] - ev0) / span,
+            "N": int(run.state.n_alive), "load": os.getloadavg()[0]}
+
+
+def trajectory(P, D, E, seed, scene, setting, horizon):
+    lab, name, kw, rho_method = setting
+    p, run = make_run(P, D, E, seed, scene, name, kw, rho_method)
+    w0 = time.perf_counter()
+    run.advance(scene.t, scene.t + horizon)
+    return run.state.frame(), (time.perf_counter() - w0) / horizon
+
+
+def trajectory_error(f, ref, next_id, w):
+    old_f = f["id"] < next_id
+    old_r = ref["id"] < next_id
+    _, ia, ib = np.intersect1d(f["id"][old_f], ref["id"][old_r], return_indices=True)
+    ia = np.flatnonzero(old_f)[ia]
+    ib = np.flatnonzero(old_r)[ib]
+    d = np.hypot(f["x"][ia] - ref["x"][ib], f["y"][ia] - ref["y"][ib]) / w
+    return float(d.max()), float(np.median(d))
+
+
+OBS = ("mean", "amean", "a10")
+#: paper cell: replicates x stationary time units (t from ~11 to 30)
+PAPER_REPLICATES = 3
+PAPER_STATIONARY = 19.0
+
+
+def dt_fit(data: dict) -> dict:
+    """Per observable, the least-squares fit y(seed, dt) = a_seed + b dt over all windows of
+    the Lanczos rkc1 settings (seed offsets, one common slope): the dt -> 0 extrapolation
+    that uses every window (a two-point Richardson extrapolation amplifies the window noise
+    by sqrt(5)). Returns b, its standard error, the residual std sigma_w (the noise of one
+    window mean) and the reference a_seed."""
+    recs = [r for r in data["windows"] if "gershgorin" not in r["setting"]]
+    seeds = sorted({r["seed"] for r in recs})
+    dts = np.array([float(r["setting"].split("dt=")[1]) for r in recs])
+    X = np.zeros((len(recs), len(seeds) + 1))
+    for i, r in enumerate(recs):
+        X[i, seeds.index(r["seed"])] = 1.0
+    X[:, -1] = dts
+    out = {"seeds": seeds, "n_windows": len(recs)}
+    for k in OBS:
+        y = np.array([r[k] for r in recs])
+        coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+        resid = y - X @ coef
+        dof = len(y) - X.shape[1]
+        sigma = float(np.sqrt(resid @ resid / dof)) if dof > 0 else math.nan
+        cov = sigma**2 * np.linalg.pinv(X.T @ X)
+        out[k] = {"slope": float(coef[-1]), "se_slope": float(math.sqrt(cov[-1, -1])),
+                  "sigma_window": sigma, "ref": {s: float(coef[i]) for i, s in enumerate(seeds)},
+                  "dof": dof}
+    return out
+
+
+def paper_cell_uncertainty(fit: dict, window: float) -> dict:
+    """Standard error of a paper cell's mean observable from the window noise, assuming
+    windows of this length are independent (stationary correlation time < window): the
+    cell holds PAPER_REPLICATES x PAPER_STATIONARY / window such windows. Longer
+    correlations make the true uncertainty larger, so the criterion err < se / 5 checked
+    with this estimate is conservative."""
+    n = PAPER_REPLICATES * PAPER_STATIONARY / window
+    return {k: fit[k]["sigma_window"] / math.sqrt(n) for k in OBS}
+
+
+def summarise(data: dict) -> list[dict]:
+    """Per setting: cost, and the error b dt +- se(b) dt from :func:`dt_fit`."""
+    fit = dt_fit(data)
+    by = {}
+    for r in data["windows"]:
+        by.setdefault(r["setting"], {})[r["seed"]] = r
+    rows = []
+    for lab in [s[0] for s in SETTINGS + REFERENCE]:
+        recs = by.get(lab, {})
+        if not recs:
+            continue
+        dt = float(lab.split("dt=")[1].split()[0])
+        quiet = [c["wall_per_time"] for c in data.get("cost", []) if c["setting"] == lab]
+        row = {"setting": lab, "seeds": len(recs), "dt": dt,
+               "wall_per_time": float(np.mean([r["wall_per_time"] for r in recs.values()])),
+               "wall_quiet": float(min(quiet)) if quiet else math.nan,
+               "rhs_per_time": float(np.mean([r["rhs_per_time"] for r in recs.values()])),
+               "rejected": float(np.sum([r["rejected_steps"] for r in recs.values()])),
+               "max_rot": float(np.max([r["max_step_rotation"] for r in recs.values()])),
+               "stages_max": float(np.max([r["stages_max"] for r in recs.values()]))}
+        for k in OBS:
+            row[k] = float(np.mean([r[k] for r in recs.values()]))
+            # this setting's own windows against the fitted dt -> 0 values of their seeds
+            row[f"dev_{k}"] = float(np.mean([r[k] - fit[k]["ref"][s] for s, r in recs.items()
+                                             if s in fit[k]["ref"]]))
+            if "gershgorin" in lab:  # not in the fit: its own deviation +- the window noise
+                row[f"err_{k}"] = row[f"dev_{k}"]
+                row[f"se_{k}"] = fit[k]["sigma_window"] / math.sqrt(len(recs))
+            else:
+                row[f"err_{k}"] = fit[k]["slope"] * dt
+                row[f"se_{k}"] = fit[k]["se_slope"] * dt
+        rows.append(row)
+    return rows
+
+
+def cell_uncertainty(data: dict) -> dict | None:
+    """Standard error of a paper cell's mean observables (3 replicates x stationary window),
+    from the full cell's frame series with the integrated autocorrelation time."""
+    cell = data.get("cell")
+    if not cell:
+        return None
+    from microdomains.stats import auto_block_length
+
+    out = {}
+    for k in ("mean", "amean", "a10"):
+        x = np.asarray(cell["frames"][k])
+        block = auto_block_length(x)  # ~ 2 tau_int in frames
+        n_eff = len(x) / max(block, 1)
+        se_one = float(x.std(ddof=1) / math.sqrt(max(n_eff, 1.0)))
+        out[k] = {"se_replicate": se_one, "se_cell": se_one / math.sqrt(3.0), "block": block,
+                  "frames": len(x), "value": float(x.mean())}
+    return out
+
+
+def write_outputs(data: dict) -> None:
+    rows = summarise(data)
+    unc = cell_uncertainty(data)
+    fit = dt_fit(data)
+    se_cell = paper_cell_uncertainty(fit, data["window"])
+    L = ["# Work-precision at D = 150 (work_precision_d150.py)", "",
+         f"code {data['code_version']}, cost phase on 2 threads (windows on 1-2 threads), "
+         "P = 1, a_d = 4, E = "
+         f"{data['E']:g}, scenes from calibrate_E.py (seeds {data['seeds']}), windows: discard "
+         f"{data['discard']}, measure {data['window']} time units, snapshots every "
+         f"{data['every']}. rkc1 uses the Lanczos spectral estimate unless marked gershgorin.", "",
+         "Error model: all Lanczos rkc1 windows are fitted by y = a_seed + b dt (seed offsets, "
+         "one slope; the dt -> 0 extrapolation using every window). err = b dt +- se(b) dt; "
+         "'window - ref' = this setting's windows minus the fitted a_seed (mean over seeds), "
+         "whose scatter is the window noise sigma_w (the gershgorin row is not in the fit: its "
+         "err is its own 'window - ref' +- sigma_w / sqrt(seeds)). Paper-cell uncertainty "
+         "se_cell = sigma_w / "
+         f"sqrt({PAPER_REPLICATES} replicates x {PAPER_STATIONARY:g} time units / window), "
+         "assuming windows are independent (longer correlations make se_cell larger, so the "
+         "criterion err < se_cell / 5 is checked conservatively).", "",
+         "| observable | slope b | se(b) | sigma_w (one window) | se_cell (estimate) "
+         "| se_cell / 5 | dof |", "|---|---|---|---|---|---|---|"]
+    for k in OBS:
+        f = fit[k]
+        L.append(f"| {k} | {f['slope']:+.3g} | {f['se_slope']:.3g} | {f['sigma_window']:.3g} | "
+                 f"{se_cell[k]:.3g} | {se_cell[k] / 5:.3g} | {f['dof']} |")
+    L.append("")
+    if unc:
+        L += ["Statistical uncertainty of a paper cell (3 replicates, from the full cell below; "
+              "se_cell = frame std / sqrt(frames / block) / sqrt(3)); the target is an error "
+              "below a fifth of it:", "",
+              "| observable | cell value | se per replicate | se_cell | se_cell / 5 "
+              "| block (frames) |",
+              "|---|---|---|---|---|---|"]
+        for k, u in unc.items():
+            L.append(f"| {k} | {u['value']:.4g} | {u['se_replicate']:.3g} | {u['se_cell']:.3g} "
+                     f"| {u['se_cell'] / 5:.3g} | {u['block']} |")
+        L.append("")
+    L += ["wall s / time unit: 'cost' = the cost phase (``--phase cost``: --cost-span time units "
+          "from the seed-1 scene, best of its runs, load in the json); 'windows' = mean over the "
+          "observable windows, which ran beside other jobs.", "",
+          "| setting | wall s / time unit (cost) | (windows) | rhs / time unit | stages max "
+          "| <s> | err <s> | window - ref | <s>_A | err <s>_A | A10 | err A10 | rejected "
+          "| max rot/step |",
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+
+    def e(r, k):
+        if not math.isfinite(r[f"se_{k}"]):
+            return f"{r[f'err_{k}']:+.3g} ± -"
+        return f"{r[f'err_{k}']:+.3g} ± {r[f'se_{k}']:.2g}"
+
+    for r in rows:
+        L.append(f"| {r['setting']} | {r['wall_quiet']:.1f} | {r['wall_per_time']:.1f} | "
+                 f"{r['rhs_per_time']:.0f} | "
+                 f"{r['stages_max']:.0f} | {r['mean']:.3f} | {e(r, 'mean')} | "
+                 f"{r['dev_mean']:+.3f} | {r['amean']:.2f} | "
+                 f"{e(r, 'amean')} | {r['a10']:.4f} | {e(r, 'a10')} | {r['rejected']:.0f} | "
+                 f"{r['max_rot']:.3f} |")
+    if data.get("euler"):
+        L += ["", "Explicit Euler at its linear stability limit 2 / lambda_max (lambda_max by "
+              "60 Lanczos steps on the scene; Gershgorin bound beside it):", "",
+              "| seed | lambda_max | Gershgorin | dt | span | wall s / time unit | max rot/step |",
+              "|---|---|---|---|---|---|---|"]
+        for r in data["euler"]:
+            L.append(f"| {r['seed']} | {r['lambda_max']:.4g} | {r['gershgorin']:.4g} | "
+                     f"{r['dt']:.3g} | {r['span']:g} | {r['wall_per_time']:.0f} | "
+                     f"{r['max_step_rotation']:.3f} |")
+        e_cost = float(min(r["wall_per_time"] for r in data["euler"]))
+        L += ["", "Speed-up over Euler at its stability limit (cost phase; a lower bound of the "
+              "speed-up over converged Euler, whose step can only be smaller):", ""]
+        for r in rows:
+            if math.isfinite(r["wall_quiet"]):
+                L.append(f"- {r['setting']}: {e_cost / r['wall_quiet']:.1f}x")
+    if data.get("trajectory"):
+        L += ["", f"Short-horizon trajectory error after {data['horizon']} time units, "
+              f"|r - r_ref| / w over agents that did not divide, reference {TRAJ_REF[0]}:", "",
+              "| seed | setting | max | median | wall s / time unit |", "|---|---|---|---|---|"]
+        for r in data["trajectory"]:
+            L.append(f"| {r['seed']} | {r['setting']} | {r['max']:.2e} | {r['median']:.2e} | "
+                     f"{r['wall_per_time']:.1f} |")
+    if data.get("cell"):
+        c = data["cell"]
+        L += ["", f"Full cell (the CLI, `python -m microdomains simulate`, P = 1, a_d = 4, "
+              f"D = 150, seed {c['seed']}, {c['integrator']}): t = 0 to {c['t_end']:g} in "
+              f"{c['wall_s']:.0f} s wall ({c['wall_s'] / 60:.1f} min) on {c['threads']} threads; "
+              f"stationary frames t >= {c['t_stat']:g}: {len(c['frames']['mean'])}.", ""]
+    L += ["", f"Total wall time of the windows: {data.get('total_wall_s', 0):.0f} s."]
+    out = RESULTS / "work_precision_d150.md"
+    with atomic_path(out) as tmp:
+        tmp.write_text("\n".join(L) + "\n")
+    print("\n".join(L))
+
+
+def add_cell(data: dict, path: str, t_stat: float) -> None:
+    """Frame observables and wall time of a full-cell trajectory (netCDF from the CLI)."""
+    import xarray as xr
+
+    from microdomains.clusters import find_clusters
+
+    ds = xr.open_dataset(path)
+    a = ds.attrs
+    w = math.sqrt(2.0 / float(a["a_d"]))
+    cnt = ds["count"].values
+    off = np.concatenate([[0], np.cumsum(cnt)])
+    frames = {"mean": [], "amean": [], "a10": []}
+    for k, t in enumerate(ds["time"].values):
+        if t < t_stat - 1e-9:
+            continue
+        sl = slice(off[k], off[k + 1])
+        c = find_clusters(*(ds[v].values[sl].astype(float) for v in ("x", "y", "theta",
+                                                                       "length")),
+                          P=float(a["P"]), width=w, ids=ds["id"].values[sl])
+        for key, val in observables(c.size).items():
+            frames[key].append(val)
+    data["cell"] = {"path": str(path), "seed": int(a["seed"]), "t_end": float(ds["time"][-1]),
+                    "wall_s": float(a.get("wall_time_s", math.nan)),
+                    "integrator": f"{a['integrator']} dt={float(a['dt']):g}",
+                    "threads": int(a.get("threads", 0)), "t_stat": t_stat, "frames": frames}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--E", type=float, default=E_DEFAULT)
+    ap.add_argument("--discard", type=float, default=0.1)
+    ap.add_argument("--window", type=float, default=0.6)
+    ap.add_argument("--every", type=float, default=0.1)
+    ap.add_argument("--horizon", type=float, default=0.02)
+    ap.add_argument("--euler-span", type=float, default=0.01)
+    ap.add_argument("--cost-span", type=float, default=0.05)
+    ap.add_argument("--phase", choices=["windows", "cost", "all"], default="all",
+                    help="windows: observables + trajectory errors per seed; cost: wall time "
+                    "per setting and Euler's, from the first seed's scene (run it on a quiet "
+                    "machine)")
+    ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--settings", nargs="+", default=None, help="only these labels")
+    ap.add_argument("--cell", default=None, help="full-cell trajectory (.nc) to add")
+    ap.add_argument("--t-stat", type=float, default=11.0, help="stationary from (cell)")
+    ap.add_argument("--append", action="store_true", help="keep the windows of the json")
+    ap.add_argument("--table-only", action="store_true")
+    args = ap.parse_args(argv)
+    jpath = RESULTS / "work_precision_d150.json"
+    if args.table_only:
+        data = json.loads(jpath.read_text())
+        if args.cell:
+            add_cell(data, args.cell, args.t_stat)
+            jpath.write_text(json.dumps(data, indent=1))
+        write_outputs(data)
+        return 0
+    if args.threads:
+        numba.set_num_threads(args.threads)
+    data = (json.loads(jpath.read_text()) if args.append and jpath.exists() else
+            {"windows": [], "euler": [], "trajectory": [], "cost": []})
+    data.update(code_version=code_version(), threads=numba.get_num_threads(), E=args.E,
+                seeds=sorted(set(data.get("seeds", [])) | set(args.seeds)),
+                discard=args.discard, window=args.window, every=args.every,
+                horizon=args.horizon)
+    edges = log_bin_edges(10, 1e5)
+    t0 = time.perf_counter()
+    chosen = [s for s in SETTINGS + REFERENCE
+              if args.settings is None or s[0] in args.settings]
+    if args.phase in ("cost", "all"):
+        seed = args.seeds[0]
+        scene = load_scene(1.0, 150.0, args.E, seed)
+        for setting in chosen:
+            c = cost(1.0, 150.0, args.E, seed, scene, setting, args.cost_span)
+            data.setdefault("cost", []).append(c)
+            print(f"  cost {c['setting']:26s} {c['wall_per_time']:7.1f} s/t "
+                  f"(load {c['load']:.1f})", file=sys.stderr, flush=True)
+        data["euler"] = data.get("euler", []) + [
+            euler_cost(1.0, 150.0, args.E, seed, scene, args.euler_span)]
+        print(f"  euler: {data['euler'][-1]}", file=sys.stderr, flush=True)
+        jpath.write_text(json.dumps(data, indent=1))
+    for seed in (args.seeds if args.phase in ("windows", "all") else []):
+        scene = load_scene(1.0, 150.0, args.E, seed)
+        print(f"scene seed {seed}: N = {scene.n_alive}, t = {scene.t:.2f}", file=sys.stderr)
+        for setting in chosen:
+            rec = window(1.0, 150.0, args.E, seed, scene, setting, args.discard, args.window,
+                         args.every, edges)
+            data["windows"] = [r for r in data["windows"]
+                               if not (r["setting"] == rec["setting"] and r["seed"] == seed)]
+            data["windows"].append(rec)
+            print(f"  {rec['setting']:26s} {rec['wall_per_time']:7.1f} s/t "
+                  f"<s>={rec['mean']:.3f} <s>_A={rec['amean']:.2f} A10={rec['a10']:.4f} "
+                  f"rej={rec['rejected_steps']:.0f} [{time.perf_counter() - t0:.0f} s]",
+                  file=sys.stderr, flush=True)
+            jpath.write_text(json.dumps(data, indent=1))
+        if args.settings is None:
+            ref, _ = trajectory(1.0, 150.0, args.E, seed, scene, TRAJ_REF, args.horizon)
+            w = Params(a_d=4.0).width
+            data["trajectory"] = [r for r in data["trajectory"] if r["seed"] != seed]
+            for setting in SETTINGS:
+                f, wpt = trajectory(1.0, 150.0, args.E, seed, scene, setting, args.horizon)
+                mx, med = trajectory_error(f, ref, scene.next_id, w)
+                data["trajectory"].append({"seed": seed, "setting": setting[0], "max": mx,
+                                           "median": med, "wall_per_time": wpt})
+            jpath.write_text(json.dumps(data, indent=1))
+    data["total_wall_s"] = data.get("total_wall_s", 0.0) * args.append + (
+        time.perf_counter() - t0)
+    data.setdefault("runs", []).append({"phase": args.phase, "seeds": args.seeds,
+                                        "code_version": code_version(),
+                                        "wall_s": time.perf_counter() - t0})
+    if args.cell:
+        add_cell(data, args.cell, args.t_stat)
+    jpath.write_text(json.dumps(data, indent=1))
+    write_outputs(data)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
