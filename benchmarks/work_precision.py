@@ -117,6 +117,18 @@ def stats_of(sizes_frames, edges):
             "counts": counts.tolist(), "n": int(len(s))}
 
 
+def common_displacements(f, ref, next_id, w):
+    """|r - r_ref| / w of the agents present in both frames that existed in the scene
+    (id < next_id): daughters' ids depend on the order of division events, which differs
+    between step sizes."""
+    old_f = f["id"] < next_id
+    old_r = ref["id"] < next_id
+    _, ia, ib = np.intersect1d(f["id"][old_f], ref["id"][old_r], return_indices=True)
+    ia = np.flatnonzero(old_f)[ia]
+    ib = np.flatnonzero(old_r)[ib]
+    return np.hypot(f["x"][ia] - ref["x"][ib], f["y"][ia] - ref["y"][ib]) / w
+
+
 def trajectory_error(P, D, seed, scene, name, kw, horizon, ref):
     p = Params(P=P, a_d=4.0, domain=D, E=1e4, seed=seed + 2000, integrator=name, **kw)
     run = _Run.from_state(p, copy_state(scene), SKIN_OVER_W * p.width)
@@ -126,15 +138,8 @@ def trajectory_error(P, D, seed, scene, name, kw, horizon, ref):
     f = run.state.frame()
     if ref is None:
         return f, wall, run.integrator.stats()
-    # only agents of the scene that did not divide: daughters' ids depend on the order of
-    # division events, which differs between step sizes
-    old_f = f["id"] < scene.next_id
-    old_r = ref["id"] < scene.next_id
-    common, ia, ib = np.intersect1d(f["id"][old_f], ref["id"][old_r], return_indices=True)
-    ia = np.flatnonzero(old_f)[ia]
-    ib = np.flatnonzero(old_r)[ib]
-    d = np.hypot(f["x"][ia] - ref["x"][ib], f["y"][ia] - ref["y"][ib]) / p.width
-    return {"max": float(d.max()), "median": float(np.median(d)), "n_common": int(len(common)),
+    d = common_displacements(f, ref, scene.next_id, p.width)
+    return {"max": float(d.max()), "median": float(np.median(d)), "n_common": int(len(d)),
             "wall_per_time": wall / horizon, "steps": run.integrator.stats()["steps"],
             "rhs_evals": run.integrator.stats()["rhs_evals"], "N": int(len(f["id"]))}
 

@@ -16,7 +16,7 @@ script on scenes grown by the production protocol:
    a_seed is the dt -> 0 reference (a two-point Richardson extrapolation amplified the window
    noise too much). The residual scatter is the noise of one window; a paper cell's
    uncertainty (3 replicates x 19 stationary time units) is estimated from it assuming
-   independent windows, and from a full cell's frame series when ``--cell`` is given.
+   independent windows (no full t = 30 cell has been run for a frame series).
 4. Cost (``--phase cost``, run on a quiet machine): wall time per simulated time unit of each
    setting over ``--cost-span`` from the first seed's scene (2 threads unless --threads), the
    rhs evaluations per time unit, and explicit Euler's cost at its linear stability limit
@@ -27,7 +27,7 @@ script on scenes grown by the production protocol:
    not divide), against rkc1 at dt = 2.5e-5.
 
 Usage: python benchmarks/work_precision_d150.py [--seeds 1 2] [--phase windows|cost|all]
-       [--append] [--table-only] [--cell results/.../seed3.nc]
+       [--append] [--table-only]
 Writes benchmarks/results/work_precision_d150.md + .json.
 """
 
@@ -53,7 +53,7 @@ from microdomains.stats import histogram_sizes, log_bin_edges
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from calibrate_E import scene_file  # noqa: E402
-from work_precision import copy_state, observe  # noqa: E402
+from work_precision import common_displacements, copy_state, observe  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 E_DEFAULT = 1.8e5
@@ -164,16 +164,6 @@ def trajectory(P, D, E, seed, scene, setting, horizon):
     return run.state.frame(), (time.perf_counter() - w0) / horizon
 
 
-def trajectory_error(f, ref, next_id, w):
-    old_f = f["id"] < next_id
-    old_r = ref["id"] < next_id
-    _, ia, ib = np.intersect1d(f["id"][old_f], ref["id"][old_r], return_indices=True)
-    ia = np.flatnonzero(old_f)[ia]
-    ib = np.flatnonzero(old_r)[ib]
-    d = np.hypot(f["x"][ia] - ref["x"][ib], f["y"][ia] - ref["y"][ib]) / w
-    return float(d.max()), float(np.median(d))
-
-
 OBS = ("mean", "amean", "a10")
 #: paper cell: replicates x stationary time units (t from ~11 to 30)
 PAPER_REPLICATES = 3
@@ -252,28 +242,8 @@ def summarise(data: dict) -> list[dict]:
     return rows
 
 
-def cell_uncertainty(data: dict) -> dict | None:
-    """Standard error of a paper cell's mean observables (3 replicates x stationary window),
-    from the full cell's frame series with the integrated autocorrelation time."""
-    cell = data.get("cell")
-    if not cell:
-        return None
-    from microdomains.stats import auto_block_length
-
-    out = {}
-    for k in ("mean", "amean", "a10"):
-        x = np.asarray(cell["frames"][k])
-        block = auto_block_length(x)  # ~ 2 tau_int in frames
-        n_eff = len(x) / max(block, 1)
-        se_one = float(x.std(ddof=1) / math.sqrt(max(n_eff, 1.0)))
-        out[k] = {"se_replicate": se_one, "se_cell": se_one / math.sqrt(3.0), "block": block,
-                  "frames": len(x), "value": float(x.mean())}
-    return out
-
-
 def write_outputs(data: dict) -> None:
     rows = summarise(data)
-    unc = cell_uncertainty(data)
     fit = dt_fit(data)
     se_cell = paper_cell_uncertainty(fit, data["window"])
     L = ["# Work-precision at D = 150 (work_precision_d150.py)", "",
@@ -298,17 +268,6 @@ def write_outputs(data: dict) -> None:
         L.append(f"| {k} | {f['slope']:+.3g} | {f['se_slope']:.3g} | {f['sigma_window']:.3g} | "
                  f"{se_cell[k]:.3g} | {se_cell[k] / 5:.3g} | {f['dof']} |")
     L.append("")
-    if unc:
-        L += ["Statistical uncertainty of a paper cell (3 replicates, from the full cell below; "
-              "se_cell = frame std / sqrt(frames / block) / sqrt(3)); the target is an error "
-              "below a fifth of it:", "",
-              "| observable | cell value | se per replicate | se_cell | se_cell / 5 "
-              "| block (frames) |",
-              "|---|---|---|---|---|---|"]
-        for k, u in unc.items():
-            L.append(f"| {k} | {u['value']:.4g} | {u['se_replicate']:.3g} | {u['se_cell']:.3g} "
-                     f"| {u['se_cell'] / 5:.3g} | {u['block']} |")
-        L.append("")
     L += ["wall s / time unit: 'cost' = the cost phase (``--phase cost``: --cost-span time units "
           "from the seed-1 scene, best of its runs, load in the json); 'windows' = mean over the "
           "observable windows, which ran beside other jobs.", "",
@@ -351,44 +310,11 @@ def write_outputs(data: dict) -> None:
         for r in data["trajectory"]:
             L.append(f"| {r['seed']} | {r['setting']} | {r['max']:.2e} | {r['median']:.2e} | "
                      f"{r['wall_per_time']:.1f} |")
-    if data.get("cell"):
-        c = data["cell"]
-        L += ["", f"Full cell (the CLI, `python -m microdomains simulate`, P = 1, a_d = 4, "
-              f"D = 150, seed {c['seed']}, {c['integrator']}): t = 0 to {c['t_end']:g} in "
-              f"{c['wall_s']:.0f} s wall ({c['wall_s'] / 60:.1f} min) on {c['threads']} threads; "
-              f"stationary frames t >= {c['t_stat']:g}: {len(c['frames']['mean'])}.", ""]
     L += ["", f"Total wall time of the windows: {data.get('total_wall_s', 0):.0f} s."]
     out = RESULTS / "work_precision_d150.md"
     with atomic_path(out) as tmp:
         tmp.write_text("\n".join(L) + "\n")
     print("\n".join(L))
-
-
-def add_cell(data: dict, path: str, t_stat: float) -> None:
-    """Frame observables and wall time of a full-cell trajectory (netCDF from the CLI)."""
-    import xarray as xr
-
-    from microdomains.clusters import find_clusters
-
-    ds = xr.open_dataset(path)
-    a = ds.attrs
-    w = math.sqrt(2.0 / float(a["a_d"]))
-    cnt = ds["count"].values
-    off = np.concatenate([[0], np.cumsum(cnt)])
-    frames = {"mean": [], "amean": [], "a10": []}
-    for k, t in enumerate(ds["time"].values):
-        if t < t_stat - 1e-9:
-            continue
-        sl = slice(off[k], off[k + 1])
-        c = find_clusters(*(ds[v].values[sl].astype(float) for v in ("x", "y", "theta",
-                                                                       "length")),
-                          P=float(a["P"]), width=w, ids=ds["id"].values[sl])
-        for key, val in observables(c.size).items():
-            frames[key].append(val)
-    data["cell"] = {"path": str(path), "seed": int(a["seed"]), "t_end": float(ds["time"][-1]),
-                    "wall_s": float(a.get("wall_time_s", math.nan)),
-                    "integrator": f"{a['integrator']} dt={float(a['dt']):g}",
-                    "threads": int(a.get("threads", 0)), "t_stat": t_stat, "frames": frames}
 
 
 def main(argv=None) -> int:
@@ -407,18 +333,12 @@ def main(argv=None) -> int:
                     "machine)")
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--settings", nargs="+", default=None, help="only these labels")
-    ap.add_argument("--cell", default=None, help="full-cell trajectory (.nc) to add")
-    ap.add_argument("--t-stat", type=float, default=11.0, help="stationary from (cell)")
     ap.add_argument("--append", action="store_true", help="keep the windows of the json")
     ap.add_argument("--table-only", action="store_true")
     args = ap.parse_args(argv)
     jpath = RESULTS / "work_precision_d150.json"
     if args.table_only:
-        data = json.loads(jpath.read_text())
-        if args.cell:
-            add_cell(data, args.cell, args.t_stat)
-            jpath.write_text(json.dumps(data, indent=1))
-        write_outputs(data)
+        write_outputs(json.loads(jpath.read_text()))
         return 0
     if args.threads:
         numba.set_num_threads(args.threads)
@@ -464,7 +384,8 @@ def main(argv=None) -> int:
             data["trajectory"] = [r for r in data["trajectory"] if r["seed"] != seed]
             for setting in SETTINGS:
                 f, wpt = trajectory(1.0, 150.0, args.E, seed, scene, setting, args.horizon)
-                mx, med = trajectory_error(f, ref, scene.next_id, w)
+                d = common_displacements(f, ref, scene.next_id, w)
+                mx, med = float(d.max()), float(np.median(d))
                 data["trajectory"].append({"seed": seed, "setting": setting[0], "max": mx,
                                            "median": med, "wall_per_time": wpt})
             jpath.write_text(json.dumps(data, indent=1))
@@ -473,8 +394,6 @@ def main(argv=None) -> int:
     data.setdefault("runs", []).append({"phase": args.phase, "seeds": args.seeds,
                                         "code_version": code_version(),
                                         "wall_s": time.perf_counter() - t0})
-    if args.cell:
-        add_cell(data, args.cell, args.t_stat)
     jpath.write_text(json.dumps(data, indent=1))
     write_outputs(data)
     return 0
