@@ -83,7 +83,7 @@ def _k_force_uv(P, w, a, pts):
 @njit(inline="always")
 def _k_force_uv_general(P, w, a, pts):
     return contact._pair_force_path(P, w, 1.0, a[0], a[1], a[8], a[9], a[3], a[4], a[5], a[10],
-                                    a[11], a[7], 1)[0]
+                                    a[11], a[7], 1, False)[0]
 
 
 #: the timed loops (column order of the table)

@@ -69,8 +69,10 @@ E_D150 = 1.8e5
 #: the stiffness at D = 40 for the same overlap (E ~ D^2, rounded as in the issue)
 E_BY_DOMAIN = {150.0: E_D150, 40.0: 1.3e4}
 SKIN_OVER_W = 0.4
-#: timing blocks per measurement and thread count; the fastest counts
-REPEATS = 5
+#: timing blocks per measurement and thread count; the fastest counts (the second vCPU of
+#: this machine is shared with other tenants: 2-thread timings of one block scatter by
+#: +-20 %, see ``machine speedup``)
+REPEATS = 9
 #: production steps relaxing a packed disk before it is timed
 RELAX_STEPS = 50
 #: target of one rhs timing block (s): enough calls to average the per-call jitter out
@@ -159,19 +161,47 @@ def restored_run(params: Params, path: Path) -> _Run:
     return _Run.from_state(params, st, SKIN_OVER_W * params.width)
 
 
+@numba.njit(parallel=True, cache=True)
+def _probe_kernel(n, m):
+    """Pure arithmetic (8 independent multiply-add chains per item, no memory traffic):
+    what two threads of this machine can give at the moment, for reading the speedups."""
+    out = np.zeros(n)
+    for i in numba.prange(n):
+        a0 = a1 = a2 = a3 = float(i)
+        for _ in range(m):
+            a0 = a0 * 0.999 + 1.0
+            a1 = a1 * 0.998 + 1.0
+            a2 = a2 * 0.997 + 1.0
+            a3 = a3 * 0.996 + 1.0
+        out[i] = a0 + a1 + a2 + a3
+    return out
+
+
+def machine_probe() -> float:
+    """Seconds of one probe block (~20 ms on one thread)."""
+    t0 = time.perf_counter()
+    _probe_kernel(512, 20000)
+    return time.perf_counter() - t0
+
+
 def _load() -> float:
     return os.getloadavg()[0]
 
 
-def _interleaved(fn, threads: list[int], repeats: int) -> dict[int, float]:
+def _interleaved(fn, threads: list[int], repeats: int,
+                 probe=None) -> dict[int, float] | tuple[dict[int, float], dict[int, float]]:
     """Fastest of ``repeats`` calls of ``fn()`` (returns seconds per unit) per thread
-    count, the thread counts alternating call by call."""
+    count, the thread counts alternating call by call; with ``probe`` also the fastest
+    ``probe()`` per thread count, each run right before ``fn`` on the same thread count."""
     best = dict.fromkeys(threads, np.inf)
+    pbest = dict.fromkeys(threads, np.inf)
     for _ in range(repeats):
         for t in threads:
             numba.set_num_threads(t)
+            if probe is not None:
+                pbest[t] = min(pbest[t], probe())
             best[t] = min(best[t], fn())
-    return best
+    return best if probe is None else (best, pbest)
 
 
 def measure(run: _Run, threads: list[int], repeats: int, block_steps: int) -> list[dict]:
@@ -198,7 +228,8 @@ def measure(run: _Run, threads: list[int], repeats: int, block_steps: int) -> li
             sysm.rhs(*q)
         return (time.perf_counter() - t1) / n_calls / s.n_alive
 
-    rhs = _interleaved(rhs_block, threads, repeats)
+    machine_probe()  # compile
+    rhs, probe = _interleaved(rhs_block, threads, repeats, probe=machine_probe)
     _, _, _, ov = sysm.rhs()
     ov = ov[s.alive == 1]
     n_rhs = s.n_alive
@@ -216,9 +247,12 @@ def measure(run: _Run, threads: list[int], repeats: int, block_steps: int) -> li
         c["steps"] += block_steps
         c["evals"] += integ.stats()["rhs_evals"] - e0
         c["builds"] += sysm.nlist.n_builds - b0
-        return el / block_steps / (0.5 * (n0 + s.n_alive))
+        # per agent per rhs evaluation: the stage count of rkc1 follows the state, which
+        # moves on between blocks, so blocks are compared per evaluation
+        evals = integ.stats()["rhs_evals"] - e0
+        return el / evals / (0.5 * (n0 + s.n_alive))
 
-    step = _interleaved(step_block, threads, repeats)
+    step_rhs = _interleaved(step_block, threads, repeats)
     # ---- memory: persistent arrays + the peak of the temporaries of one step ---------------
     tracemalloc.start()
     run.advance(s.t, 1e9, max_steps=1)
@@ -231,21 +265,23 @@ def measure(run: _Run, threads: list[int], repeats: int, block_steps: int) -> li
     for t in threads:
         c = counts[t]
         evals = c["evals"] / c["steps"]
+        step_t = step_rhs[t] * evals  # s per agent-step at the mean stages per step
         rows.append({
             "threads": t,
             "N": n_rhs,
             "us_per_agent_rhs": rhs[t] * 1e6,
-            "us_per_agent_step": step[t] * 1e6,
+            "us_per_agent_step": step_t * 1e6,
             "rhs_per_step": evals,
-            "us_per_agent_rhs_in_step": step[t] * 1e6 / evals,
+            "us_per_agent_rhs_in_step": step_rhs[t] * 1e6,
             "speedup_rhs": rhs[threads[0]] / rhs[t],
-            "speedup_step": step[threads[0]] / step[t],
+            "speedup_step": step_rhs[threads[0]] / step_rhs[t],
+            "machine_speedup": probe[threads[0]] / probe[t],
             "pairs_per_agent": pairs,
             "rebuilds_per_100_steps": 100.0 * c["builds"] / c["steps"],
             "median_overlap_over_w": float(np.median(ov[ov > 0])) / run.params.width
             if np.any(ov > 0) else 0.0,
             "bytes_per_agent": mem,
-            "ms_per_cell_generation": step[t] * 1e3 * math.log(2.0) / run.params.dt,
+            "ms_per_cell_generation": step_t * 1e3 * math.log(2.0) / run.params.dt,
             "load_1min": load0,
             "t": s.t,
         })
@@ -319,15 +355,18 @@ def main(argv=None) -> int:
         "per agent per **rhs evaluation** (one force evaluation; an rkc1 step makes "
         "'rhs/step' of them): <= 0.5 us at P = 1, <= 1.5 us at other P, 2 threads >= 1.7x one, "
         "<= 1 kB/agent. 'rhs' = System.rhs as an rkc stage calls it; 'in step' = step time / "
-        "rhs evaluations (integrator, spectral bound, events included). CellModeller: 17 ms "
+        "rhs evaluations (integrator, spectral bound, events included; blocks compared per "
+        "evaluation, us/agent-step = that x the mean rhs/step). 'machine' = the 1 -> 2 thread "
+        "speedup of a pure-arithmetic probe kernel timed right before each rhs block (what "
+        "the shared vCPUs gave at that moment; 2.0 on an idle host). CellModeller: 17 ms "
         "wall per cell-generation at N ~ 6e3 (2 cores). "
         f"Fastest of {repeats} blocks, 1 and 2 threads alternating; load average (1/5/15 min) "
         f"{la0} at the start, {la1} at the end (2 cores; a load above ~0.2 means other jobs "
         f"shared them: numbers are upper bounds). Wall time {meta['wall_s']:.0f} s.", "",
         "| scene | P | D | E | N | threads | us/agent-rhs | speedup rhs | us/agent-step "
-        "| rhs/step | us/agent-rhs in step | speedup step | pairs/agent | rebuilds/100 steps "
-        "| median overlap/w | bytes/agent | ms/cell-generation | load |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| rhs/step | us/agent-rhs in step | speedup step | machine | pairs/agent "
+        "| rebuilds/100 steps | median overlap/w | bytes/agent | ms/cell-generation | load |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
@@ -335,6 +374,7 @@ def main(argv=None) -> int:
             f"{r['threads']} | {r['us_per_agent_rhs']:.2f} | {r['speedup_rhs']:.2f} | "
             f"{r['us_per_agent_step']:.2f} | {r['rhs_per_step']:.1f} | "
             f"{r['us_per_agent_rhs_in_step']:.2f} | {r['speedup_step']:.2f} | "
+            f"{r['machine_speedup']:.2f} | "
             f"{r['pairs_per_agent']:.1f} | {r['rebuilds_per_100_steps']:.1f} | "
             f"{r['median_overlap_over_w']:.3f} | {r['bytes_per_agent']:.0f} | "
             f"{r['ms_per_cell_generation']:.1f} | {r['load_1min']:.1f} |")

@@ -50,6 +50,7 @@ properties:
       sigma_g: {type: number, minimum: 0, exclusiveMaximum: 1, default: 0.2, description: "growth rates uniform in [1 - sigma_g, 1 + sigma_g]"}
       sigma_theta: {type: number, minimum: 0, default: 0.01, description: "daughter orientation noise (rad)"}
       kappa: {type: number, exclusiveMinimum: 0, default: 1.0, description: "friction anisotropy zeta_perp / zeta_par"}
+      contact: {type: string, enum: [manifold, single_point], default: manifold, description: "manifold = force at every point of the two-point contact manifold (MODEL.md); single_point = the deepest point only (a control, issue 9)"}
   integrator:
     type: object
     additionalProperties: false

@@ -487,3 +487,29 @@ def test_blended_manifolds_match_array_reference_near_ties(P):
         rel = (ang - t0) * n_faces / (2 * np.pi)
         off = np.minimum(off, np.abs(rel - np.round(rel)))
     assert np.sum(off > 1e-6) >= 10
+
+
+def test_single_point_torque_jumps_through_parallel_while_manifold_torque_is_continuous():
+    """The mechanism of issue 9: two side-by-side rods overlapping along their length. With
+    the two-point manifold the torque on a vanishes continuously as the relative angle
+    passes zero; the single deepest point moves from one end to the other, so the torque
+    flips sign with a jump of order f L / 2."""
+    from microdomains.contact import pair_force_kernel_uv_mode
+
+    w, L, E = 0.7, 2.8, 1.0e4
+    gap = 0.95 * w  # 5 % side overlap
+
+    def torque_a(eps, single):
+        return pair_force_kernel_uv_mode(1.0, w, E, 0.0, 0.0, 1.0, 0.0, L, 0.0, gap,
+                                         np.cos(eps), np.sin(eps), L, single)[2]
+
+    for single, jump_expected in ((False, False), (True, True)):
+        lo, hi = torque_a(-1e-6, single), torque_a(1e-6, single)
+        f = pair_force_kernel_uv_mode(1.0, w, E, 0.0, 0.0, 1.0, 0.0, L, 0.0, gap, 1.0, 0.0,
+                                      L, single)[1]
+        jump = abs(hi - lo)
+        if jump_expected:
+            assert np.sign(hi) == -np.sign(lo)
+            assert jump > 0.2 * abs(f) * L
+        else:
+            assert jump < 1e-3 * abs(f) * L

@@ -327,3 +327,19 @@ def test_forces_of_one_cell_column_or_no_agent(n_alive):
         assert np.max(ref[3]) > 0  # in contact
     for g, r in zip(got, ref[:4], strict=True):
         np.testing.assert_allclose(g, r, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("P", [0.0, 1.0])
+def test_single_point_forces_equal_brute_force_and_differ_from_manifold(P):
+    x, y, theta, length, alive = dense_scene(5, n=300)
+    nl = NeighbourList(W, 0.4 * W)
+    nl.build(x, y, length, alive)
+    got = velocities(P, W, E, 1.5, x, y, theta, length, alive, nl, {}, single_point=True)
+    ref = brute_force_velocities(P, W, E, 1.5, x, y, theta, length, alive, single_point=True)
+    scale = np.max(np.abs(ref[0])) + np.max(np.abs(ref[1]))
+    for g, r in zip(got, ref[:4], strict=True):
+        np.testing.assert_allclose(g, r, rtol=1e-9, atol=1e-11 * scale)
+    both = velocities(P, W, E, 1.5, x, y, theta, length, alive, nl, {})
+    # same largest overlaps (the deepest point is kept), different forces where two points act
+    np.testing.assert_array_equal(got[3], both[3])
+    assert np.max(np.abs(got[0] - both[0])) > 1e-3 * scale

@@ -142,6 +142,8 @@ def test_checkpoint_of_other_parameters_is_refused(tmp_path):
     ({"kappa": 0.0}, r"kappa=0.0 is out of range"),
     ({"seed": -3}, r"seed=-3 is out of range: allowed integer >= 0"),
     ({"integrator": "rk4"}, r"integrator=.rk4. is unknown: allowed euler, heun"),
+    ({"contact": "three_point"},
+     r"contact=.three_point. is unknown: allowed manifold, single_point"),
     ({"P": float("nan")}, r"P=nan must be finite"),
 ])
 def test_bad_parameters_raise_naming_key_value_and_range(kwargs, message):

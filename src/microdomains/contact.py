@@ -1212,10 +1212,14 @@ def contact_reference_kernel(P, w, xa, ya, ta, La, xb, yb, tb, Lb, pts):
 
 
 @njit(inline=_INLINE)
-def _force_from(E, w, xa, ya, xb, yb, res):
+def _force_from(E, w, xa, ya, xb, yb, res, single):
     k, sep, ux, uy, p0x, p0y, d0, p1x, p1y, d1 = res
     if k == 0:
         return 0.0, 0.0, 0.0, 0.0, 0.0
+    if single and k == 2:  # the deepest point alone (the first on a tie)
+        if d1 > d0:
+            p0x, p0y, d0 = p1x, p1y, d1
+        k = 1
     pref = E * math.sqrt(w)
     f = pref * d0 * math.sqrt(d0)
     fx = f * ux
@@ -1239,9 +1243,9 @@ def _force_from(E, w, xa, ya, xb, yb, res):
 
 
 @njit
-def _pair_force_path(P, w, E, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb, path):
+def _pair_force_path(P, w, E, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb, path, single):
     res = _contact_world(P, w, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb, path)
-    return _force_from(E, w, xa, ya, xb, yb, res)
+    return _force_from(E, w, xa, ya, xb, yb, res, single)
 
 
 @njit
@@ -1251,7 +1255,15 @@ def pair_force_kernel_uv(P, w, E, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb):
     No trigonometry per pair: the simulator computes (ca, sa) once per agent and force
     evaluation. (ca, sa), (cb, sb) must be unit vectors.
     """
-    return _pair_force_path(P, w, E, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb, 0)
+    return _pair_force_path(P, w, E, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb, 0, False)
+
+
+@njit
+def pair_force_kernel_uv_mode(P, w, E, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb, single):
+    """:func:`pair_force_kernel_uv` with the contact model as an argument: ``single`` True
+    puts the force of the deepest manifold point alone (its overlap, the manifold normal)
+    instead of one force per point: the single closest-point control of issue 9."""
+    return _pair_force_path(P, w, E, xa, ya, ca, sa, La, xb, yb, cb, sb, Lb, 0, single)
 
 
 @njit
@@ -1263,7 +1275,7 @@ def pair_force_kernel(P, w, E, xa, ya, ta, La, xb, yb, tb, Lb):
     Returns (fbx, fby, torque_a, torque_b, delta_max); all zero when apart.
     """
     return _pair_force_path(P, w, E, xa, ya, math.cos(ta), math.sin(ta), La, xb, yb,
-                            math.cos(tb), math.sin(tb), Lb, 0)
+                            math.cos(tb), math.sin(tb), Lb, 0, False)
 
 
 @njit

@@ -39,7 +39,7 @@ import numba
 import numpy as np
 
 from .._jit import njit, njit_parallel, prange
-from ..contact import pair_force_kernel, pair_force_kernel_uv
+from ..contact import pair_force_kernel, pair_force_kernel_uv_mode
 from .neighbours import boxes_overlap
 
 #: cost of the per-agent work of a stripe task (zeroing, axes, velocity) in units of one
@@ -49,14 +49,16 @@ AGENT_COST_IN_PAIRS = 0.2
 
 
 @njit
-def _add_pair(P, w, E, a, b, x, y, theta, length, ux, uy, fx, fy, tq, ov):
+def _add_pair(P, w, E, single, a, b, x, y, theta, length, ux, uy, fx, fy, tq, ov):
     """Evaluate pair (a, b) and scatter: force on b = +f, on a = -f; torques; max overlap.
-    Pairs whose bounding boxes are apart are skipped (the kernel would return zeros)."""
+    Pairs whose bounding boxes are apart are skipped (the kernel would return zeros).
+    ``single``: the single closest-point contact model (see ``Params.contact``)."""
     if not boxes_overlap(x[b] - x[a], y[b] - y[a], ux[a], uy[a], length[a], ux[b], uy[b],
                          length[b], w):
         return
-    fbx, fby, ta, tb, dmax = pair_force_kernel_uv(
-        P, w, E, x[a], y[a], ux[a], uy[a], length[a], x[b], y[b], ux[b], uy[b], length[b]
+    fbx, fby, ta, tb, dmax = pair_force_kernel_uv_mode(
+        P, w, E, x[a], y[a], ux[a], uy[a], length[a], x[b], y[b], ux[b], uy[b], length[b],
+        single
     )
     if dmax > 0.0:
         fx[a] -= fbx
@@ -72,8 +74,8 @@ def _add_pair(P, w, E, a, b, x, y, theta, length, ux, uy, fx, fy, tq, ov):
 
 
 @njit
-def _stripe(P, w, E, s, x, y, theta, length, ux, uy, alive, order, start, nbr, stripe_start,
-            twin, fx, fy, tq, ov):
+def _stripe(P, w, E, single, s, x, y, theta, length, ux, uy, alive, order, start, nbr,
+            stripe_start, twin, fx, fy, tq, ov):
     """All pairs whose first member sits in stripe ``s`` (serial, fixed order)."""
     for p in range(stripe_start[s], stripe_start[s + 1]):
         i = order[p]
@@ -83,14 +85,18 @@ def _stripe(P, w, E, s, x, y, theta, length, ux, uy, alive, order, start, nbr, s
             tj = twin[j]
             if alive[i]:
                 if alive[j]:
-                    _add_pair(P, w, E, i, j, x, y, theta, length, ux, uy, fx, fy, tq, ov)
+                    _add_pair(P, w, E, single, i, j, x, y, theta, length, ux, uy, fx, fy,
+                              tq, ov)
                 if tj >= 0 and alive[tj]:
-                    _add_pair(P, w, E, i, tj, x, y, theta, length, ux, uy, fx, fy, tq, ov)
+                    _add_pair(P, w, E, single, i, tj, x, y, theta, length, ux, uy, fx, fy,
+                              tq, ov)
             if ti >= 0 and alive[ti]:
                 if alive[j]:
-                    _add_pair(P, w, E, ti, j, x, y, theta, length, ux, uy, fx, fy, tq, ov)
+                    _add_pair(P, w, E, single, ti, j, x, y, theta, length, ux, uy, fx, fy,
+                              tq, ov)
                 if tj >= 0 and alive[tj]:
-                    _add_pair(P, w, E, ti, tj, x, y, theta, length, ux, uy, fx, fy, tq, ov)
+                    _add_pair(P, w, E, single, ti, tj, x, y, theta, length, ux, uy, fx, fy,
+                              tq, ov)
 
 
 @njit
@@ -181,7 +187,7 @@ def _finish_agent(i, w, inv_kappa, length, alive, fx, fy, tq, ux, uy, vx, vy, om
 
 
 @njit
-def _finish_columns(lo, hi, P, w, E, inv_kappa, x, y, theta, length, alive, order,
+def _finish_columns(lo, hi, P, w, E, single, inv_kappa, x, y, theta, length, alive, order,
                     stripe_start, twin, fx, fy, tq, ov, ux, uy, vx, vy, om):
     """Columns lo..hi-1 are complete but for the parent-twin pairs: add those (last in every
     agent's sum), then the velocities of the agents and their twins."""
@@ -190,14 +196,14 @@ def _finish_columns(lo, hi, P, w, E, inv_kappa, x, y, theta, length, alive, orde
         t = twin[i]
         if t >= 0:
             if alive[i] and alive[t]:
-                _add_pair(P, w, E, i, t, x, y, theta, length, ux, uy, fx, fy, tq, ov)
+                _add_pair(P, w, E, single, i, t, x, y, theta, length, ux, uy, fx, fy, tq, ov)
             _finish_agent(t, w, inv_kappa, length, alive, fx, fy, tq, ux, uy, vx, vy, om)
         _finish_agent(i, w, inv_kappa, length, alive, fx, fy, tq, ux, uy, vx, vy, om)
 
 
 @njit_parallel
-def _velocities(P, w, E, kappa, x, y, theta, length, alive, order, start, nbr, stripe_start,
-                twin, absent, fx, fy, tq, ov, vx, vy, om, ux, uy, n_tasks):
+def _velocities(P, w, E, single, kappa, x, y, theta, length, alive, order, start, nbr,
+                stripe_start, twin, absent, fx, fy, tq, ov, vx, vy, om, ux, uy, n_tasks):
     """Two parallel regions of ``n_tasks`` tasks (one per thread): phase 0 (initialise
     columns s, s + 1, then the pairs of even stripe s), phase 1 (the pairs of odd stripe s,
     then finish columns s, s + 1, and column 0 after stripe 1).
@@ -214,18 +220,18 @@ def _velocities(P, w, E, kappa, x, y, theta, length, alive, order, start, nbr, s
             s = st0[k]
             _init_columns(s, min(s + 2, n_stripes), theta, order, stripe_start, twin, fx, fy,
                           tq, ov, ux, uy)
-            _stripe(P, w, E, s, x, y, theta, length, ux, uy, alive, order, start, nbr,
+            _stripe(P, w, E, single, s, x, y, theta, length, ux, uy, alive, order, start, nbr,
                     stripe_start, twin, fx, fy, tq, ov)
     for task in prange(n_tasks):
         for k in range(ts1[task], ts1[task + 1]):
             s = st1[k]
-            _stripe(P, w, E, s, x, y, theta, length, ux, uy, alive, order, start, nbr,
+            _stripe(P, w, E, single, s, x, y, theta, length, ux, uy, alive, order, start, nbr,
                     stripe_start, twin, fx, fy, tq, ov)
-            _finish_columns(0 if s == 1 else s, min(s + 2, n_stripes), P, w, E, inv_kappa, x,
-                            y, theta, length, alive, order, stripe_start, twin, fx, fy, tq, ov,
-                            ux, uy, vx, vy, om)
+            _finish_columns(0 if s == 1 else s, min(s + 2, n_stripes), P, w, E, single,
+                            inv_kappa, x, y, theta, length, alive, order, stripe_start, twin,
+                            fx, fy, tq, ov, ux, uy, vx, vy, om)
     if n_stripes == 1:  # no odd stripe: the single column is finished here
-        _finish_columns(0, 1, P, w, E, inv_kappa, x, y, theta, length, alive, order,
+        _finish_columns(0, 1, P, w, E, single, inv_kappa, x, y, theta, length, alive, order,
                         stripe_start, twin, fx, fy, tq, ov, ux, uy, vx, vy, om)
     for k in range(len(absent)):  # tombstones at build time: in no column
         i = absent[k]
@@ -234,7 +240,8 @@ def _velocities(P, w, E, kappa, x, y, theta, length, alive, order, start, nbr, s
 
 def velocities(P: float, w: float, E: float, kappa: float, x: np.ndarray, y: np.ndarray,
                theta: np.ndarray, length: np.ndarray, alive: np.ndarray, nlist,
-               work: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+               work: dict, single_point: bool = False
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Velocities ``(vx, vy, omega)`` and per-agent max overlap, each ``(n,)``.
 
     Parameters
@@ -243,6 +250,8 @@ def velocities(P: float, w: float, E: float, kappa: float, x: np.ndarray, y: np.
     x, y, theta, length : (n,) float64 configuration; alive : (n,) int64 (0 = tombstone)
     nlist : a valid :class:`~microdomains.sim.neighbours.NeighbourList` for this configuration
         (``ValueError`` if it was built for another number of slots)
+    single_point : the single closest-point contact (``Params.contact == "single_point"``,
+        a control) instead of the two-point manifold
     work : dict of scratch arrays, reused between calls (resized as needed); keys
         ``fx, fy, tq, ov, vx, vy, om, ux, uy``. The returned arrays are views into it.
 
@@ -257,15 +266,16 @@ def velocities(P: float, w: float, E: float, kappa: float, x: np.ndarray, y: np.
         for k in ("fx", "fy", "tq", "ov", "vx", "vy", "om", "ux", "uy"):
             work[k] = np.empty(n)
         work["n"] = n
-    _velocities(P, w, E, kappa, x, y, theta, length, alive, nlist.order, nlist.start,
-                nlist.nbr, nlist.stripe_start, nlist.twin, nlist.absent, work["fx"],
+    _velocities(P, w, E, bool(single_point), kappa, x, y, theta, length, alive, nlist.order,
+                nlist.start, nlist.nbr, nlist.stripe_start, nlist.twin, nlist.absent, work["fx"],
                 work["fy"], work["tq"], work["ov"], work["vx"], work["vy"], work["om"],
                 work["ux"], work["uy"], numba.get_num_threads())
     return work["vx"], work["vy"], work["om"], work["ov"]
 
 
-def brute_force_velocities(P, w, E, kappa, x, y, theta, length, alive):
-    """Reference: all pairs i < j of alive agents, plain Python loop over the contact kernel.
+def brute_force_velocities(P, w, E, kappa, x, y, theta, length, alive, single_point=False):
+    """Reference: all pairs i < j of alive agents, plain Python loop over the contact kernel
+    (``single_point``: the single closest-point control, as in :func:`velocities`).
 
     Returns ``(vx, vy, omega, overlap, fx, fy, torque)``, each (n,).
     """
@@ -280,9 +290,14 @@ def brute_force_velocities(P, w, E, kappa, x, y, theta, length, alive):
         for b in range(a + 1, n):
             if not alive[b]:
                 continue
-            fbx, fby, ta, tb, d = pair_force_kernel(
-                P, w, E, x[a], y[a], theta[a], length[a], x[b], y[b], theta[b], length[b]
-            )
+            if single_point:
+                fbx, fby, ta, tb, d = pair_force_kernel_uv_mode(
+                    P, w, E, x[a], y[a], np.cos(theta[a]), np.sin(theta[a]), length[a], x[b],
+                    y[b], np.cos(theta[b]), np.sin(theta[b]), length[b], True)
+            else:
+                fbx, fby, ta, tb, d = pair_force_kernel(
+                    P, w, E, x[a], y[a], theta[a], length[a], x[b], y[b], theta[b], length[b]
+                )
             if d > 0.0:
                 fx[a] -= fbx
                 fy[a] -= fby

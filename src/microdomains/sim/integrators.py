@@ -459,6 +459,65 @@ def spectral_estimate(system, steps: int = LANCZOS_STEPS) -> tuple[float, float]
     return float(min(theta_top + resid, gersh)), gersh
 
 
+@njit
+def _rkc_first(x, y, theta, fx, fy, fo, muth, y0, f0, y1):
+    """Start of an RKC step in one pass: y0 = q, f0 = f(q), y1 = y0 + (mu~_1 h) f0 for the
+    (3, n) buffers; returns the number of non-finite entries of f0 (0 = all finite).
+
+    These per-stage passes are serial on purpose: ~60 us at N = 13 000, while a parallel
+    region measured 45-180 us on this machine's two vCPUs (waking the idle one costs more
+    than the work)."""
+    bad = 0
+    for i in range(len(x)):
+        f0[0, i] = fx[i]
+        f0[1, i] = fy[i]
+        f0[2, i] = fo[i]
+        y0[0, i] = x[i]
+        y0[1, i] = y[i]
+        y0[2, i] = theta[i]
+        y1[0, i] = x[i] + muth * fx[i]
+        y1[1, i] = y[i] + muth * fy[i]
+        y1[2, i] = theta[i] + muth * fo[i]
+        bad += (not math.isfinite(fx[i])) + (not math.isfinite(fy[i])) + (
+            not math.isfinite(fo[i]))
+    return bad
+
+
+@njit
+def _rkc_stage(mu, nu, muth, g0, gth, order2, yp, ypp, fx, fy, fo, y0, f0, out):
+    """Stage j >= 2 of RKC in one pass (elementwise):
+
+        out = mu Y_{j-1} + nu Y_{j-2} + (mu~_j h) F(Y_{j-1})
+        order 2 adds  (g0 Y_0 + (gamma~_j h) F(Y_0)),  g0 = 1 - mu - nu
+
+    in this association order (the numpy expression it replaces, bit for bit). ``fx, fy, fo``
+    are F(Y_{j-1}). Returns the number of non-finite entries of F(Y_{j-1})."""
+    bad = 0
+    for i in range(yp.shape[1]):
+        f = (fx[i], fy[i], fo[i])
+        for d in range(3):
+            v = mu * yp[d, i] + nu * ypp[d, i] + muth * f[d]
+            if order2:
+                v += g0 * y0[d, i] + gth * f0[d, i]
+            out[d, i] = v
+        bad += (not math.isfinite(fx[i])) + (not math.isfinite(fy[i])) + (
+            not math.isfinite(fo[i]))
+    return bad
+
+
+@njit
+def _extent(y, y0):
+    """(max_i |r_i - r0_i|, max_i |theta_i - theta0_i|) of (3, n) arrays."""
+    dmax = 0.0
+    rmax = 0.0
+    for i in range(y.shape[1]):
+        dx = y[0, i] - y0[0, i]
+        dy = y[1, i] - y0[1, i]
+        dmax = max(dmax, dx * dx + dy * dy)
+        rmax = max(rmax, abs(y[2, i] - y0[2, i]))
+    return math.sqrt(dmax), rmax
+
+
 def _copy3(vals) -> np.ndarray:
     """(3, n) copy of the first three arrays of an rhs result (vx, vy, omega)."""
     return np.stack(vals[:3])
@@ -471,10 +530,14 @@ def _step_extent(dq: np.ndarray) -> tuple[float, float]:
     return (float(np.sqrt(np.max(dq[0] ** 2 + dq[1] ** 2))), float(np.max(np.abs(dq[2]))))
 
 
+def _raise_non_finite(what: str) -> None:
+    raise FloatingPointError(f"{what}: non-finite velocities; the integration blew up "
+                             "(use a smaller integrator.dt or a stricter tolerance)")
+
+
 def _check_finite(arr: np.ndarray, what: str) -> None:
     if not np.all(np.isfinite(arr)):
-        raise FloatingPointError(f"{what}: non-finite velocities; the integration blew up "
-                                 "(use a smaller integrator.dt or a stricter tolerance)")
+        _raise_non_finite(what)
 
 
 class Adaptive(Integrator):
@@ -662,8 +725,16 @@ class _RKC(Integrator):
                             "rho": -1.0, "rho_n": -1.0, "rho_age": 0.0, "rho_builds": -1.0,
                             "step_cuts": 0.0})
         self._coef: dict[int, dict] = {}
+        self._buf: list[np.ndarray] | None = None
         #: tests/benchmarks only: use exactly this many stages (stability not checked)
         self.fixed_stages: int | None = None
+
+    def _buffers(self, n: int) -> list[np.ndarray]:
+        """Five (3, n) scratch arrays: Y0, F(Y0) and a ring of three stage values, reused
+        while the number of slots stays the same (no allocation per step)."""
+        if self._buf is None or self._buf[0].shape[1] != n:
+            self._buf = [np.empty((3, n)) for _ in range(5)]
+        return self._buf
 
     def _coefficients(self, s: int) -> dict:
         if s not in self._coef:
@@ -719,23 +790,32 @@ class _RKC(Integrator):
             cut = True
             self._stats["step_cuts"] += 1
         st = system.state
-        y0 = np.stack([st.x, st.y, st.theta])
-        f0 = _copy3(system.rhs())
-        _check_finite(f0, self.name)
+        n = st.n
+        y0, f0, *ring = self._buffers(n)
+        fx, fy, fo, _ = system.rhs()
+        bad = _rkc_first(st.x, st.y, st.theta, fx, fy, fo, 0.0, y0, f0, ring[0])
+        if bad:
+            _raise_non_finite(self.name)
         evals = 1
+        order2 = self.order == 2
         while True:
             c = self._coefficients(s)
-            y_prev2 = y0
-            y_prev = y0 + (c["mut"][1] * h) * f0
+            # Y1 = Y0 + (mu~_1 h) F(Y0) (F(Y0) kept in f0 across rejections)
+            y_prev2, y_prev = y0, ring[0]
+            _rkc_stage(1.0, 0.0, c["mut"][1] * h, 0.0, 0.0, False, y0, y0, f0[0], f0[1],
+                       f0[2], y0, f0, y_prev)
             for j in range(2, s + 1):
-                fj = _copy3(system.rhs(*y_prev))
+                fx, fy, fo, _ = system.rhs(y_prev[0], y_prev[1], y_prev[2])
                 evals += 1
-                _check_finite(fj, self.name)
-                y_new = c["mu"][j] * y_prev + c["nu"][j] * y_prev2 + (c["mut"][j] * h) * fj
-                if self.order == 2:
-                    y_new += (1.0 - c["mu"][j] - c["nu"][j]) * y0 + (c["gt"][j] * h) * f0
+                y_new = ring[1] if y_prev is not ring[1] and y_prev2 is not ring[1] else (
+                    ring[2] if y_prev is not ring[2] and y_prev2 is not ring[2] else ring[0])
+                bad = _rkc_stage(c["mu"][j], c["nu"][j], c["mut"][j] * h,
+                                 1.0 - c["mu"][j] - c["nu"][j], c["gt"][j] * h, order2,
+                                 y_prev, y_prev2, fx, fy, fo, y0, f0, y_new)
+                if bad:
+                    _raise_non_finite(self.name)
                 y_prev2, y_prev = y_prev, y_new
-            disp, rot = _step_extent(y_prev - y0)
+            disp, rot = (_extent(y_prev, y0) if n else (0.0, 0.0))
             if rot <= ROTATION_GUARD and disp <= DISPLACEMENT_GUARD_OVER_W * system.width:
                 break
             # nonlinear failure (the linear bound does not see a contact that changes within

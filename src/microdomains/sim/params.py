@@ -19,6 +19,10 @@ from dataclasses import asdict, dataclass, fields
 
 #: integrator names this simulator knows (see :mod:`microdomains.sim.integrators`)
 INTEGRATOR_NAMES = ("euler", "heun", "adaptive", "rkc1", "rkc2")
+#: contact models: the two-point manifold of MODEL.md, or its deepest point alone (the
+#: control of issue 9: a single closest-point contact, whose torque flips sign as two nearly
+#: parallel agents pass through parallel)
+CONTACT_MODELS = ("manifold", "single_point")
 
 # config key (section, key) -> Params field
 _CONFIG_KEYS = {
@@ -26,6 +30,7 @@ _CONFIG_KEYS = {
     ("model", "sigma_g"): "sigma_g",
     ("model", "sigma_theta"): "sigma_theta",
     ("model", "kappa"): "kappa",
+    ("model", "contact"): "contact",
     ("integrator", "name"): "integrator",
     ("integrator", "dt"): "dt",
     ("integrator", "max_displacement"): "max_displacement",
@@ -49,6 +54,8 @@ class Params:
     sigma_g : growth rates uniform in [1 - sigma_g, 1 + sigma_g], 0 <= sigma_g < 1
     sigma_theta : std of the daughters' orientation noise (rad), >= 0
     kappa : friction anisotropy zeta_perp / zeta_par > 0
+    contact : "manifold" (MODEL.md: force at every point of the two-point manifold) or
+        "single_point" (only the deepest point, a control; see :data:`CONTACT_MODELS`)
     integrator : integrator name (one of :data:`INTEGRATOR_NAMES`)
     dt : (initial) time step > 0, growth times
     max_displacement, max_rotation, rtol, dt_max : further integrator settings (used by the
@@ -63,6 +70,7 @@ class Params:
     sigma_g: float = 0.2
     sigma_theta: float = 0.01
     kappa: float = 1.0
+    contact: str = "manifold"
     integrator: str = "rkc1"
     dt: float = 1.0e-3
     max_displacement: float = 0.01
@@ -103,6 +111,11 @@ class Params:
                 object.__setattr__(self, "seed", int(seed))
             else:
                 raise ValueError(f"parameter seed={seed!r} is out of range: allowed integer >= 0")
+        if self.contact not in CONTACT_MODELS:
+            raise ValueError(
+                f"parameter contact={self.contact!r} is unknown: allowed "
+                f"{', '.join(CONTACT_MODELS)}"
+            )
         if self.integrator not in INTEGRATOR_NAMES:
             raise ValueError(
                 f"parameter integrator={self.integrator!r} is unknown: allowed "

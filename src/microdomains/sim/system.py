@@ -86,4 +86,4 @@ class System:
         self.n_rhs += 1
         with _serial_if_small(s.n):
             return velocities(p.P, self.width, p.E, p.kappa, x, y, theta, s.length, s.alive,
-                              self.nlist, self._work)
+                              self.nlist, self._work, p.contact == "single_point")
