@@ -18,11 +18,12 @@ script on scenes grown by the production protocol:
    uncertainty (3 replicates x 19 stationary time units) is estimated from it assuming
    independent windows (no full t = 30 cell has been run for a frame series).
 4. Cost (``--phase cost``, run on a quiet machine): wall time per simulated time unit of each
-   setting over ``--cost-span`` from the first seed's scene (2 threads unless --threads), the
-   rhs evaluations per time unit, and explicit Euler's cost at its linear stability limit
-   2 / lambda_max (lambda_max by Lanczos on the scene), measured over ``--euler-span``: any
-   converged Euler step is at most this large, so the ratio is a lower bound of the speed-up.
-   The windows' own wall times are kept too (they ran beside other jobs).
+   setting and of explicit Euler at its linear stability limit 2 / lambda_max (lambda_max by
+   Lanczos on the scene), as ratios in one run: one run per setting from the first seed's
+   scene (2 threads unless --threads), advanced in turn by blocks of ``--cost-span`` (Euler:
+   ``--euler-span``) for ``--cost-rounds`` rounds (:func:`interleaved_cost`). Any converged
+   Euler step is at most 2 / lambda_max, so the ratio is a lower bound of the speed-up. The
+   windows' own wall times are kept too (they ran beside other jobs).
 5. Short-horizon trajectory error after ``--horizon`` from the scene (ids of agents that did
    not divide), against rkc1 at dt = 2.5e-5.
 
@@ -125,35 +126,51 @@ def window(P, D, E, seed, scene, setting, discard, length, every, edges):
             "frames": {k: [f[k] for f in per_frame] for k in ("mean", "amean", "a10")}}
 
 
-def euler_cost(P, D, E, seed, scene, span):
-    """Wall time per time unit of Euler at 2 / lambda_max (lambda_max by Lanczos)."""
-    p, run = make_run(P, D, E, seed, scene, "rkc1", {"dt": 1e-3}, None)
-    run.system.prepare()
-    lam, gersh = spectral_estimate(run.system, steps=60)
-    dt = 2.0 / lam
-    p, run = make_run(P, D, E, seed, scene, "euler", {"dt": dt}, None)
-    w0 = time.perf_counter()
-    run.advance(scene.t, scene.t + span)
-    wall = time.perf_counter() - w0
-    st = run.integrator.stats()
-    return {"seed": seed, "lambda_max": lam, "gershgorin": gersh, "dt": dt, "span": span,
-            "wall_per_time": wall / span, "steps": st["steps"],
-            "max_step_rotation": st["max_step_rotation"]}
-
-
-def cost(P, D, E, seed, scene, setting, span):
-    """Wall time and rhs evaluations per time unit over ``span`` from the scene (after a
-    warm-up step, so compilation is not counted)."""
-    lab, name, kw, rho_method = setting
-    p, run = make_run(P, D, E, seed, scene, name, kw, rho_method)
-    t = run.advance(scene.t, scene.t + 0.01)
-    ev0 = run.integrator.stats()["rhs_evals"]
-    w0 = time.perf_counter()
-    run.advance(t, t + span)
-    wall = time.perf_counter() - w0
-    return {"setting": lab, "seed": seed, "span": span, "wall_per_time": wall / span,
-            "rhs_per_time": (run.integrator.stats()["rhs_evals"] - ev0) / span,
-            "N": int(run.state.n_alive), "load": os.getloadavg()[0]}
+def interleaved_cost(P, D, E, seed, scene, settings, rounds, span, euler_span):
+    """Wall time and rhs evaluations per time unit of every setting and of explicit Euler at
+    its linear stability limit 2 / lambda_max (lambda_max by 60 Lanczos steps on the scene),
+    measured as ratios in one run: one run per setting from the scene, advanced block by
+    block in turn (``span`` time units per block, ``euler_span`` for Euler), ``rounds``
+    rounds, so every setting sees the same machine state within a round. Returns
+    ``(cost rows, euler row, ratio rows)``; the ratios are Euler's wall time per time unit
+    over the setting's, per round (blocks adjacent in time)."""
+    _, probe = make_run(P, D, E, seed, scene, "rkc1", {"dt": 1e-3}, None)
+    probe.system.prepare()
+    lam, gersh = spectral_estimate(probe.system, steps=60)
+    runs = {s[0]: make_run(P, D, E, seed, scene, s[1], s[2], s[3])[1] for s in settings}
+    runs["euler"] = make_run(P, D, E, seed, scene, "euler", {"dt": 2.0 / lam}, None)[1]
+    t = {k: run.advance(scene.t, scene.t + 0.002) for k, run in runs.items()}  # compile
+    walls = {k: [] for k in runs}
+    rhs = {k: [] for k in runs}
+    for r in range(rounds):
+        for k, run in runs.items():
+            sp = euler_span if k == "euler" else span
+            ev0 = run.integrator.stats()["rhs_evals"]
+            w0 = time.perf_counter()
+            t[k] = run.advance(t[k], t[k] + sp)
+            walls[k].append((time.perf_counter() - w0) / sp)
+            rhs[k].append((run.integrator.stats()["rhs_evals"] - ev0) / sp)
+        print(f"  cost round {r + 1}/{rounds}: "
+              + ", ".join(f"{k} {walls[k][-1]:.0f}" for k in runs) + " s/t",
+              file=sys.stderr, flush=True)
+    load = os.getloadavg()[0]
+    cost_rows = [{"setting": k, "seed": seed, "span": span, "rounds": rounds,
+                  "wall_per_time": float(min(walls[k])),
+                  "wall_per_time_median": float(np.median(walls[k])),
+                  "rhs_per_time": float(np.mean(rhs[k])), "N": int(runs[k].state.n_alive),
+                  "load": load} for k in runs if k != "euler"]
+    st = runs["euler"].integrator.stats()
+    euler = {"seed": seed, "lambda_max": lam, "gershgorin": gersh, "dt": 2.0 / lam,
+             "span": euler_span * rounds, "wall_per_time": float(min(walls["euler"])),
+             "wall_per_time_median": float(np.median(walls["euler"])), "steps": st["steps"],
+             "max_step_rotation": st["max_step_rotation"], "rounds": rounds}
+    ratios = [{"setting": k, "per_round": [e / w for e, w in zip(walls["euler"], walls[k],
+                                                                   strict=True)],
+               "median": float(np.median([e / w for e, w in zip(walls["euler"], walls[k],
+                                                                strict=True)])),
+               "of_best": float(min(walls["euler"]) / min(walls[k]))}
+              for k in runs if k != "euler"]
+    return cost_rows, euler, ratios
 
 
 def trajectory(P, D, E, seed, scene, setting, horizon):
@@ -268,9 +285,10 @@ def write_outputs(data: dict) -> None:
         L.append(f"| {k} | {f['slope']:+.3g} | {f['se_slope']:.3g} | {f['sigma_window']:.3g} | "
                  f"{se_cell[k]:.3g} | {se_cell[k] / 5:.3g} | {f['dof']} |")
     L.append("")
-    L += ["wall s / time unit: 'cost' = the cost phase (``--phase cost``: --cost-span time units "
-          "from the seed-1 scene, best of its runs, load in the json); 'windows' = mean over the "
-          "observable windows, which ran beside other jobs.", "",
+    L += ["wall s / time unit: 'cost' = the cost phase (``--phase cost``: the fastest of "
+          "--cost-rounds blocks of --cost-span time units from the seed-1 scene, interleaved "
+          "with the other settings and Euler); 'windows' = mean over the observable windows, "
+          "which ran beside other jobs.", "",
           "| setting | wall s / time unit (cost) | (windows) | rhs / time unit | stages max "
           "| <s> | err <s> | window - ref | <s>_A | err <s>_A | A10 | err A10 | rejected "
           "| max rot/step |",
@@ -297,12 +315,18 @@ def write_outputs(data: dict) -> None:
             L.append(f"| {r['seed']} | {r['lambda_max']:.4g} | {r['gershgorin']:.4g} | "
                      f"{r['dt']:.3g} | {r['span']:g} | {r['wall_per_time']:.0f} | "
                      f"{r['max_step_rotation']:.3f} |")
-        e_cost = float(min(r["wall_per_time"] for r in data["euler"]))
-        L += ["", "Speed-up over Euler at its stability limit (cost phase; a lower bound of the "
-              "speed-up over converged Euler, whose step can only be smaller):", ""]
-        for r in rows:
-            if math.isfinite(r["wall_quiet"]):
-                L.append(f"- {r['setting']}: {e_cost / r['wall_quiet']:.1f}x")
+        L += ["", "Speed-up over Euler at its stability limit, measured as ratios in one run "
+              "(cost phase: blocks of every setting and of Euler in turn, "
+              f"{data['euler'][0].get('rounds', 1)} rounds; code "
+              f"{data.get('cost_code_version', data['code_version'])}, load "
+              f"{data['cost'][0]['load'] if data.get('cost') else float('nan'):.1f} at the end). "
+              "A lower bound of the speed-up over converged Euler, whose step can only be "
+              "smaller:", "",
+              "| setting | median of per-round ratios | min / min | per round |",
+              "|---|---|---|---|"]
+        for r in data.get("ratios", []):
+            L.append(f"| {r['setting']} | {r['median']:.1f}x | {r['of_best']:.1f}x | "
+                     + ", ".join(f"{v:.1f}" for v in r["per_round"]) + " |")
     if data.get("trajectory"):
         L += ["", f"Short-horizon trajectory error after {data['horizon']} time units, "
               f"|r - r_ref| / w over agents that did not divide, reference {TRAJ_REF[0]}:", "",
@@ -325,8 +349,11 @@ def main(argv=None) -> int:
     ap.add_argument("--window", type=float, default=0.6)
     ap.add_argument("--every", type=float, default=0.1)
     ap.add_argument("--horizon", type=float, default=0.02)
-    ap.add_argument("--euler-span", type=float, default=0.01)
-    ap.add_argument("--cost-span", type=float, default=0.05)
+    ap.add_argument("--euler-span", type=float, default=0.002,
+                    help="Euler's block per cost round (time units)")
+    ap.add_argument("--cost-span", type=float, default=0.01,
+                    help="each setting's block per cost round (time units)")
+    ap.add_argument("--cost-rounds", type=int, default=6)
     ap.add_argument("--phase", choices=["windows", "cost", "all"], default="all",
                     help="windows: observables + trajectory errors per seed; cost: wall time "
                     "per setting and Euler's, from the first seed's scene (run it on a quiet "
@@ -355,14 +382,11 @@ def main(argv=None) -> int:
     if args.phase in ("cost", "all"):
         seed = args.seeds[0]
         scene = load_scene(1.0, 150.0, args.E, seed)
-        for setting in chosen:
-            c = cost(1.0, 150.0, args.E, seed, scene, setting, args.cost_span)
-            data.setdefault("cost", []).append(c)
-            print(f"  cost {c['setting']:26s} {c['wall_per_time']:7.1f} s/t "
-                  f"(load {c['load']:.1f})", file=sys.stderr, flush=True)
-        data["euler"] = data.get("euler", []) + [
-            euler_cost(1.0, 150.0, args.E, seed, scene, args.euler_span)]
-        print(f"  euler: {data['euler'][-1]}", file=sys.stderr, flush=True)
+        cost_rows, euler, ratios = interleaved_cost(1.0, 150.0, args.E, seed, scene, chosen,
+                                                    args.cost_rounds, args.cost_span,
+                                                    args.euler_span)
+        data["cost"], data["euler"], data["ratios"] = cost_rows, [euler], ratios
+        data["cost_code_version"] = code_version()
         jpath.write_text(json.dumps(data, indent=1))
     for seed in (args.seeds if args.phase in ("windows", "all") else []):
         scene = load_scene(1.0, 150.0, args.E, seed)
