@@ -39,6 +39,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from work_precision import grow_scene, observe  # noqa: E402
 
+from microdomains.figures.workprecision import CONTACT_FINE, summarise_contact  # noqa: E402
 from microdomains.provenance import code_version  # noqa: E402
 from microdomains.sim import Params  # noqa: E402
 from microdomains.sim.run import _Run  # noqa: E402
@@ -88,9 +89,16 @@ def run_window(scene: State, seed: int, contact: str, name: str, dt: float, disc
             "large_rotation_steps": st["large_rotation_steps"], "N": int(scene.n_alive)}
 
 
-def _paired(rows: list[dict], key: str, a: tuple, b: tuple) -> tuple[float, float, int]:
-    """mean +- standard error over seeds of row(a)[key] - row(b)[key]; a, b = (contact,
-    setting)."""
+def _write_atomic(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".part")
+    with os.fdopen(fd, "w") as fh:
+        fh.write(text)
+    os.replace(tmp, path)
+
+
+def _effect(rows: list[dict], key: str, a: tuple, b: tuple) -> tuple[float, float, int]:
+    """mean +- standard error over seeds of window(a)[key] - window(b)[key], a and b =
+    (contact, setting), paired by seed."""
     by = {(r["contact"], r["setting"], r["seed"]): r[key] for r in rows}
     seeds = sorted({r["seed"] for r in rows})
     d = np.array([by[(*a, s)] - by[(*b, s)] for s in seeds
@@ -101,16 +109,11 @@ def _paired(rows: list[dict], key: str, a: tuple, b: tuple) -> tuple[float, floa
     return float(d.mean()), se, len(d)
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".part")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
-
-
 def write_outputs(data: dict) -> None:
     rows = data["windows"]
     fine = _label(*FINE)
+    assert fine == CONTACT_FINE, (fine, CONTACT_FINE)
+    summary = summarise_contact(data)  # the figure's numbers; the table adds <s>_A and A10
     lines = [
         "# Contact-model control: two-point manifold vs single closest point "
         "(contact_control.py)", "",
@@ -128,28 +131,23 @@ def write_outputs(data: dict) -> None:
         "/ time unit | rejected |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for contact in CONTACTS:
-        for name, dt in SETTINGS:
-            lab = _label(name, dt)
-            sel = [r for r in rows if r["contact"] == contact and r["setting"] == lab]
-            if not sel:
-                continue
-            cells = []
-            for key, fmt in (("mean", ".3f"), ("amean", ".2f"), ("a10", ".4f")):
-                m = np.mean([r[key] for r in sel])
-                d, se, _ = _paired(rows, key, (contact, lab), (contact, fine))
-                eff = "(ref)" if lab == fine else f"{d:+{fmt}} ± {se:{fmt[:-1]}f}"
-                cells.append(f"{m:{fmt}} | {eff}")
-            win = data["args"]["window"] + data["args"]["discard"]
-            lines.append(
-                f"| {contact} | {lab} | {np.mean([r['wall_per_time'] for r in sel]):.2f} | "
-                f"{' | '.join(cells)} | {max(r['max_step_rotation'] for r in sel):.3f} | "
-                f"{np.mean([r['large_rotation_steps'] for r in sel]) / win:.0f} | "
-                f"{sum(r['rejected_steps'] for r in sel):.0f} |")
+    for s in summary:
+        contact, lab = s["contact"], s["setting"]
+        sel = [r for r in rows if r["contact"] == contact and r["setting"] == lab]
+        cells = []
+        for key, fmt in (("mean", ".3f"), ("amean", ".2f"), ("a10", ".4f")):
+            m = np.mean([r[key] for r in sel])
+            d, se, _ = _effect(rows, key, (contact, lab), (contact, fine))
+            eff = "(ref)" if lab == fine else f"{d:+{fmt}} ± {se:{fmt[:-1]}f}"
+            cells.append(f"{m:{fmt}} | {eff}")
+        lines.append(
+            f"| {contact} | {lab} | {s['wall_per_time']:.2f} | {' | '.join(cells)} | "
+            f"{s['max_rot']:.3f} | {s['large_rot_per_time']:.0f} | "
+            f"{sum(r['rejected_steps'] for r in sel):.0f} |")
     lines += ["", "Contact model effect at the fine Euler step (single_point - manifold, "
               "paired by seed):", ""]
     for key in ("mean", "amean", "a10"):
-        d, se, n = _paired(rows, key, ("single_point", fine), ("manifold", fine))
+        d, se, n = _effect(rows, key, ("single_point", fine), ("manifold", fine))
         lines.append(f"- {key}: {d:+.4g} ± {se:.2g} ({n} seeds)")
     lines += ["", f"Total wall time of the windows: {data['total_wall_s']:.0f} s."]
     _write_atomic(RESULTS / "contact_control.md", "\n".join(lines) + "\n")

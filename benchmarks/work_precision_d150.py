@@ -59,13 +59,17 @@ from work_precision import common_displacements, copy_state, observe  # noqa: E4
 RESULTS = Path(__file__).resolve().parent / "results"
 E_DEFAULT = 1.8e5
 SKIN_OVER_W = 0.4
-#: (label, integrator, params, RHO_METHOD or None)
+#: (label, integrator, params, integrator class-attribute overrides or None)
 #: (dt = 1e-2 is not in the list: the rotation guard rejected more steps than it accepted,
 #: 21 of 17 in 0.04 time units, ~1500 s per time unit; measured once with this scene)
 SETTINGS = [
     ("rkc1 dt=0.003", "rkc1", {"dt": 3e-3}, None),
     ("rkc1 dt=0.001", "rkc1", {"dt": 1e-3}, None),
-    ("rkc1 dt=0.001 gershgorin", "rkc1", {"dt": 1e-3}, "gershgorin"),
+    ("rkc1 dt=0.001 gershgorin", "rkc1", {"dt": 1e-3}, {"RHO_METHOD": "gershgorin"}),
+    # looser step guards: at D = 150 most rejections are newborn daughters turning > 0.5 rad
+    # or moving > 0.2 w in one step (the rigid parent's torque balance is gone)
+    ("rkc1 dt=0.001 guards 1/0.4", "rkc1", {"dt": 1e-3},
+     {"rotation_guard": 1.0, "displacement_guard_over_w": 0.4}),
     ("rkc1 dt=0.0003", "rkc1", {"dt": 3e-4}, None),
 ]
 #: the two smallest steps, extrapolated to dt -> 0 (first order)
@@ -86,11 +90,21 @@ def load_scene(P: float, D: float, E: float, seed: int) -> State:
         return State.from_arrays({k: z[k] for k in z.files})
 
 
-def make_run(P, D, E, seed, scene, name, kw, rho_method):
+#: labels with these words are variants of a setting, not points of the dt -> 0 fit
+VARIANT_TAGS = ("gershgorin", "guards")
+
+
+def is_variant(label: str) -> bool:
+    return any(tag in label for tag in VARIANT_TAGS)
+
+
+def make_run(P, D, E, seed, scene, name, kw, overrides):
     p = Params(P=P, a_d=4.0, domain=D, E=E, seed=seed + 1000, integrator=name, **kw)
     run = _Run.from_state(p, copy_state(scene), SKIN_OVER_W * p.width)
-    if rho_method is not None:
-        run.integrator.RHO_METHOD = rho_method
+    for attr, value in (overrides or {}).items():
+        if not hasattr(run.integrator, attr):
+            raise ValueError(f"{name} has no attribute {attr!r} to override")
+        setattr(run.integrator, attr, value)
     return p, run
 
 
@@ -101,8 +115,8 @@ def observables(sizes: np.ndarray) -> dict:
 
 
 def window(P, D, E, seed, scene, setting, discard, length, every, edges):
-    lab, name, kw, rho_method = setting
-    p, run = make_run(P, D, E, seed, scene, name, kw, rho_method)
+    lab, name, kw, overrides = setting
+    p, run = make_run(P, D, E, seed, scene, name, kw, overrides)
     t = run.advance(scene.t, scene.t + discard)
     frames = []
     w0 = time.perf_counter()
@@ -174,8 +188,8 @@ def interleaved_cost(P, D, E, seed, scene, settings, rounds, span, euler_span):
 
 
 def trajectory(P, D, E, seed, scene, setting, horizon):
-    lab, name, kw, rho_method = setting
-    p, run = make_run(P, D, E, seed, scene, name, kw, rho_method)
+    lab, name, kw, overrides = setting
+    p, run = make_run(P, D, E, seed, scene, name, kw, overrides)
     w0 = time.perf_counter()
     run.advance(scene.t, scene.t + horizon)
     return run.state.frame(), (time.perf_counter() - w0) / horizon
@@ -193,9 +207,9 @@ def dt_fit(data: dict) -> dict:
     that uses every window (a two-point Richardson extrapolation amplifies the window noise
     by sqrt(5)). Returns b, its standard error, the residual std sigma_w (the noise of one
     window mean) and the reference a_seed."""
-    recs = [r for r in data["windows"] if "gershgorin" not in r["setting"]]
+    recs = [r for r in data["windows"] if not is_variant(r["setting"])]
     seeds = sorted({r["seed"] for r in recs})
-    dts = np.array([float(r["setting"].split("dt=")[1]) for r in recs])
+    dts = np.array([float(r["setting"].split("dt=")[1].split()[0]) for r in recs])
     X = np.zeros((len(recs), len(seeds) + 1))
     for i, r in enumerate(recs):
         X[i, seeds.index(r["seed"])] = 1.0
@@ -249,7 +263,7 @@ def summarise(data: dict) -> list[dict]:
             # this setting's own windows against the fitted dt -> 0 values of their seeds
             row[f"dev_{k}"] = float(np.mean([r[k] - fit[k]["ref"][s] for s, r in recs.items()
                                              if s in fit[k]["ref"]]))
-            if "gershgorin" in lab:  # not in the fit: its own deviation +- the window noise
+            if is_variant(lab):  # not in the fit: its own deviation +- the window noise
                 row[f"err_{k}"] = row[f"dev_{k}"]
                 row[f"se_{k}"] = fit[k]["sigma_window"] / math.sqrt(len(recs))
             else:
@@ -272,8 +286,9 @@ def write_outputs(data: dict) -> None:
          "Error model: all Lanczos rkc1 windows are fitted by y = a_seed + b dt (seed offsets, "
          "one slope; the dt -> 0 extrapolation using every window). err = b dt +- se(b) dt; "
          "'window - ref' = this setting's windows minus the fitted a_seed (mean over seeds), "
-         "whose scatter is the window noise sigma_w (the gershgorin row is not in the fit: its "
-         "err is its own 'window - ref' +- sigma_w / sqrt(seeds)). Paper-cell uncertainty "
+         "whose scatter is the window noise sigma_w (the gershgorin and guards variants are not "
+         "in the fit: their err is their own 'window - ref' +- sigma_w / sqrt(seeds)). "
+         "Paper-cell uncertainty "
          "se_cell = sigma_w / "
          f"sqrt({PAPER_REPLICATES} replicates x {PAPER_STATIONARY:g} time units / window), "
          "assuming windows are independent (longer correlations make se_cell larger, so the "

@@ -11,15 +11,21 @@ model:
   # with the centre pressure p ~ R^2.
   E: 1.8e+5
 integrator:
-  # provisional: rkc1 is the cheapest method measured at D = 40; at D = 150 no integrator has
-  # been demonstrated yet (benchmarks/results/work_precision.md). Expect hours per cell.
+  # rkc1 at dt = 1e-3: at D = 150 its windows agree with the dt -> 0 fit of all rkc1 windows
+  # (err <s> = +0.002 +- 0.009; benchmarks/results/work_precision_d150.md), 90-125 s per time
+  # unit on 2 threads; ~2/3 of its steps are rejected and halved by the step guards (newborn
+  # daughters turning > 0.5 rad), which the observables need. Expect ~40 min per t = 30 cell
+  # on 2 threads, ~70 min on 1.
   name: rkc1
   dt: 1.0e-3
 simulation:
   t_end: 30.0
   snapshot_every: 0.5
   checkpoint_minutes: 5.0
-  threads: 2
+  # one thread per cell: the grid has hundreds of independent cells, and two cells at once on
+  # two cores give 1.9-2.1x the throughput of one, against 1.5-1.7x for one cell on two
+  # threads (benchmarks/results/throughput.md). To rerun a single cell faster, set 2 here.
+  threads: 1
 figures:
   fig1:
     early: {cells: [[1, 5]], domain: [150]}

@@ -166,6 +166,7 @@ def movie_files():
 BENCHMARK_FIGURES = {
     "wp_integrators": f"{workflow.basedir}/benchmarks/results/work_precision.json",
     "wp_master": f"{workflow.basedir}/benchmarks/results/master.json",
+    "wp_contact": f"{workflow.basedir}/benchmarks/results/contact_control.json",
 }
 BENCHMARK_TABLES = sorted(str(p) for p in (Path(workflow.basedir) / "benchmarks" / "results")
                           .glob("*.md"))

@@ -107,7 +107,9 @@ def test_renders_pdf_and_nonblank_png_from_committed_json(name, tmp_path):
         size = fig.get_size_inches()
         assert size[0] == pytest.approx(style.PAGE_WIDTH)
         for ax in fig.axes:
-            assert ax.get_xlabel() and ax.get_xscale() == "log" and ax.get_yscale() == "log"
+            assert ax.get_xlabel() and ax.get_xscale() == "log"
+            # wp_contact: signed step-size effect and <s> itself on linear axes
+            assert ax.get_yscale() == "log" or name == "wp_contact"
         plt.close(fig)
     _png_sanity(out.with_suffix(".png"), size)
     assert not list(tmp_path.glob(".*part"))  # no temporary files left
@@ -178,3 +180,52 @@ def test_cli_rejects_input_for_run_figures(tmp_path, capsys):
     code = main(["figures", "fig6", "--config", str(TEST_CONFIG), "--input", "x.json",
                  "--out", str(tmp_path / "f.pdf")])
     assert code == 2 and "--input is only for" in capsys.readouterr().err
+
+
+def _contact_md(path: Path) -> dict[tuple[str, str], tuple[float, str]]:
+    """(contact, setting) -> (<s>, 'dt effect <s>' cell) of contact_control.md."""
+    out = {}
+    for line in path.read_text().splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if len(cells) == 12 and cells[0] in wp.CONTACT_MODELS:
+            out[(cells[0], cells[1])] = (float(cells[3]), cells[4])
+    return out
+
+
+def test_contact_summary_reproduces_the_benchmark_table():
+    rows = wp.summarise_contact(wp.load("wp_contact"))
+    table = _contact_md(RESULTS / "contact_control.md")
+    assert len(rows) == len(table) >= 4
+    for r in rows:
+        mean, eff = table[(r["contact"], r["setting"])]
+        assert r["mean"] == pytest.approx(mean, abs=5e-4)
+        if r["setting"] == wp.CONTACT_FINE:
+            assert eff == "(ref)" and r["effect"] == 0.0
+        else:
+            d, se = (float(v) for v in eff.split(" ± "))
+            assert r["effect"] == pytest.approx(d, abs=5e-4)
+            assert r["effect_se"] == pytest.approx(se, abs=5e-4)
+
+
+def test_contact_effect_is_the_seed_paired_difference_to_the_fine_step():
+    def win(contact, setting, seed, mean):
+        name, dt = setting.split(" dt=")
+        return {"contact": contact, "setting": setting, "name": name, "dt": float(dt),
+                "seed": seed, "mean": mean, "wall_per_time": 1.0,
+                "large_rotation_steps": 4.0 * seed, "max_step_rotation": 0.1}
+
+    means = {1: (3.0, 3.5), 2: (4.0, 4.1), 3: (5.0, 5.9)}  # (fine, coarse) per seed
+    data = {"args": {"window": 1.5, "discard": 0.5}, "windows": [
+        w for s, (f, c) in means.items()
+        for w in (win("manifold", wp.CONTACT_FINE, s, f),
+                  win("manifold", "euler dt=0.0001", s, c))]}
+    rows = {r["setting"]: r for r in wp.summarise_contact(data)}
+    d = np.array([c - f for f, c in means.values()])
+    coarse = rows["euler dt=0.0001"]
+    assert coarse["effect"] == pytest.approx(d.mean())
+    assert coarse["effect_se"] == pytest.approx(d.std(ddof=1) / np.sqrt(3))
+    assert coarse["large_rot_per_time"] == pytest.approx(8.0 / 2.0)  # mean 8 steps / 2 units
+    assert rows[wp.CONTACT_FINE]["effect"] == 0.0
+    data["windows"] = [w for w in data["windows"] if w["setting"] != wp.CONTACT_FINE]
+    with pytest.raises(ValueError, match=r"no 'euler dt=2\.5e-05' windows for contact="):
+        wp.summarise_contact(data)

@@ -429,3 +429,36 @@ def test_rkc_rejects_and_halves_a_step_that_turns_an_agent_too_far():
     assert s["rejected_steps"] >= 1 and s["step_cuts"] >= 1
     assert s["max_step_rotation"] <= ROTATION_GUARD
     assert s["dt_min"] < 0.05
+
+
+@pytest.mark.parametrize("order2", [False, True])
+def test_rkc_stage_pass_equals_the_numpy_recursion_bitwise(order2):
+    """The fused stage pass computes mu Y1 + nu Y2 + (mu~ h) F [+ (g0 Y0 + (g~ h) F0)] in the
+    numpy association order, bit for bit, and counts non-finite velocities."""
+    from microdomains.sim.integrators import _extent, _rkc_first, _rkc_stage
+
+    rng = np.random.default_rng(7)
+    n = 257
+    yp, ypp, y0, f0 = (rng.standard_normal((3, n)) for _ in range(4))
+    f = rng.standard_normal((3, n))
+    mu, nu, muth, g0, gth = 1.9, -0.93, 3.1e-4, 0.03, -1.7e-5
+    out = np.empty((3, n))
+    bad = _rkc_stage(mu, nu, muth, g0, gth, order2, yp, ypp, f[0], f[1], f[2], y0, f0, out)
+    ref = mu * yp + nu * ypp + muth * f
+    if order2:
+        ref += g0 * y0 + gth * f0
+    assert bad == 0 and np.array_equal(out, ref)
+    f[1, 5] = np.nan
+    f[2, 9] = np.inf
+    assert _rkc_stage(mu, nu, muth, g0, gth, order2, yp, ypp, f[0], f[1], f[2], y0, f0,
+                      out) == 2
+    # first pass: copies of the state and F(Y0), Y1 = Y0 + (mu~_1 h) F(Y0)
+    q = rng.standard_normal((3, n))
+    y0c, f0c, y1 = (np.empty((3, n)) for _ in range(3))
+    assert _rkc_first(q[0], q[1], q[2], f[0], f[1], f[2], muth, y0c, f0c, y1) == 2
+    assert np.array_equal(y0c, q) and np.array_equal(f0c, f, equal_nan=True)
+    fin = np.isfinite(f)
+    assert np.array_equal(y1[fin], (q + muth * f)[fin])
+    disp, rot = _extent(yp, ypp)
+    assert disp == np.sqrt(np.max((yp[0] - ypp[0]) ** 2 + (yp[1] - ypp[1]) ** 2))
+    assert rot == np.max(np.abs(yp[2] - ypp[2]))

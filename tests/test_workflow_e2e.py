@@ -21,7 +21,7 @@ def _dry(workdir, *args):
 def test_test_config_produces_every_output_with_provenance(workflow_run: Path):
     out = workflow_run / "results" / "test"
     for name in ("fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "supp4", "supp5",
-                 "wp_integrators", "wp_master"):
+                 "wp_integrators", "wp_master", "wp_contact"):
         for ext in ("pdf", "png"):
             f = out / "figures" / f"{name}.{ext}"
             assert f.stat().st_size > 1000, f
@@ -85,7 +85,7 @@ def test_report_has_every_figure_movie_and_the_benchmark_tables(workflow_run: Pa
     assert proc.returncode == 0, proc.stdout + proc.stderr
     html = report.read_text(errors="replace")
     for name in ("fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "supp4", "supp5",
-                 "wp_integrators", "wp_master"):
+                 "wp_integrators", "wp_master", "wp_contact"):
         assert f"{name}.pdf" in html, name
     assert "P1_ad4_D10_rep0.gif" in html and "tables.html" in html
     tables = (workflow_run / "results/test/benchmarks/tables.html").read_text()

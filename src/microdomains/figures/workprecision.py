@@ -24,6 +24,13 @@ Contract
   error, exponential decay-length error) of the error against the seconds per steady state,
   one line per Radau order (grids in refinement order), log-log; the target of the benchmark
   summary (``error <= e at <= t s``) drawn as grey dashed lines.
+- ``wp_contact`` (:func:`make_wp_contact`, from ``contact_control.json``): the control of
+  issue 9, the two-point contact manifold against the single closest point. Panel A: the
+  step-size effect on <s> (setting minus the finest Euler step of the same contact model,
+  paired by seed, +- standard error; :func:`summarise_contact`) against dt; panel B: steps
+  per time unit that turn some agent by more than the 0.05 rad clustering tolerance; panel
+  C: <s> itself per setting (mean over seeds +- standard error), so the contact model's own
+  effect on the observable is visible beside its integration error.
 - :func:`render` draws one of :data:`NAMES` under the one figure style and writes PDF + PNG
   (:func:`microdomains.figures.style.save`).
 - No simulator, integrator or benchmark code is imported: only the json files.
@@ -47,11 +54,13 @@ RESULTS_DIR = Path(__file__).resolve().parents[3] / "benchmarks" / "results"
 DEFAULT_INPUTS = {
     "wp_integrators": RESULTS_DIR / "work_precision.json",
     "wp_master": RESULTS_DIR / "master.json",
+    "wp_contact": RESULTS_DIR / "contact_control.json",
 }
 #: figure name -> script (relative to the repository root) that writes its input
 PRODUCERS = {
     "wp_integrators": "benchmarks/work_precision.py",
     "wp_master": "benchmarks/bench_master.py",
+    "wp_contact": "benchmarks/contact_control.py",
 }
 NAMES = tuple(DEFAULT_INPUTS)
 
@@ -334,7 +343,128 @@ def make_wp_master(path: str | Path | None = None, data: dict | None = None):
     return fig
 
 
-MAKERS = {"wp_integrators": make_wp_integrators, "wp_master": make_wp_master}
+#: contact models of ``contact_control.json`` in legend order, with their colour index
+CONTACT_MODELS = ("manifold", "single_point")
+#: the fine reference step of the control (benchmarks/contact_control.py FINE)
+CONTACT_FINE = "euler dt=2.5e-05"
+#: lower limit of the large-rotation axis (a setting with none is drawn there)
+ROTATION_FLOOR = 0.5
+
+
+def summarise_contact(data: dict) -> list[dict]:
+    """Per (contact model, setting) of ``contact_control.json``: rows ``{contact, setting,
+    name, dt, n_seeds, wall_per_time, mean, mean_se, effect, effect_se, large_rot_per_time,
+    max_rot}`` with effect = mean over seeds of <s>(setting) - <s>(CONTACT_FINE) of the same
+    seed and contact model, effect_se its standard error (NaN below two seeds), mean_se the
+    standard error of <s> over seeds; large_rot_per_time = mean over seeds of the steps that
+    turned an agent by > 0.05 rad, per time unit of the window (discard + measure).
+
+    Raises
+    ------
+    ValueError : no windows, a window lacks a key, or a contact model lacks the reference
+    """
+    wins = data.get("windows")
+    if not wins:
+        raise ValueError(f"contact_control.json has no 'windows'; rerun "
+                         f"{PRODUCERS['wp_contact']}")
+    keys = ("contact", "setting", "name", "dt", "seed", "mean", "wall_per_time",
+            "large_rotation_steps", "max_step_rotation")
+    for i, r in enumerate(wins):
+        _require_keys(r, keys, f"contact_control.json windows[{i}]", "wp_contact")
+    args = data.get("args", {})
+    span = float(args.get("window", math.nan)) + float(args.get("discard", 0.0))
+    by = {(r["contact"], r["setting"], r["seed"]): r for r in wins}
+    rows = []
+    for contact in [c for c in CONTACT_MODELS if any(r["contact"] == c for r in wins)]:
+        seeds_ref = {s for (c, lab, s) in by if c == contact and lab == CONTACT_FINE}
+        if not seeds_ref:
+            raise ValueError(f"contact_control.json has no {CONTACT_FINE!r} windows for "
+                             f"contact={contact!r}; rerun {PRODUCERS['wp_contact']}")
+        labels = list(dict.fromkeys(r["setting"] for r in wins if r["contact"] == contact))
+        for lab in labels:
+            sel = [r for r in wins if r["contact"] == contact and r["setting"] == lab]
+            vals = np.array([r["mean"] for r in sel])
+            d = np.array([r["mean"] - by[(contact, CONTACT_FINE, r["seed"])]["mean"]
+                          for r in sel if r["seed"] in seeds_ref])
+            n = len(vals)
+            rows.append({
+                "contact": contact, "setting": lab, "name": sel[0]["name"],
+                "dt": float(sel[0]["dt"]), "n_seeds": n,
+                "wall_per_time": float(np.mean([r["wall_per_time"] for r in sel])),
+                "mean": float(vals.mean()),
+                "mean_se": float(vals.std(ddof=1) / math.sqrt(n)) if n > 1 else math.nan,
+                "effect": float(d.mean()) if len(d) else math.nan,
+                "effect_se": (float(d.std(ddof=1) / math.sqrt(len(d))) if len(d) > 1
+                              else math.nan),
+                "large_rot_per_time": float(np.mean([r["large_rotation_steps"] for r in sel])
+                                            / span),
+                "max_rot": float(max(r["max_step_rotation"] for r in sel))})
+    return rows
+
+
+def make_wp_contact(path: str | Path | None = None, data: dict | None = None):
+    """Figure ``wp_contact`` from ``contact_control.json`` (``data`` = its parsed content,
+    else loaded from ``path`` / the repository)."""
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+
+    if data is None:
+        data = load("wp_contact", path)
+    rows = summarise_contact(data)
+    contacts = list(dict.fromkeys(r["contact"] for r in rows))
+    colours = {c: style.PALETTE[k % len(style.PALETTE)] for k, c in enumerate(contacts)}
+    names = list(dict.fromkeys(r["name"] for r in rows))
+    markers = {n: INTEGRATOR_MARKERS.get(n, "o") for n in names}
+    fig, axes = plt.subplots(1, 3, figsize=style.figsize("page", 0.32),
+                             gridspec_kw={"wspace": 0.45, "left": 0.08, "right": 0.99,
+                                          "top": 0.78, "bottom": 0.2})
+    ax_e, ax_r, ax_m = axes
+    ax_e.axhline(0.0, color="#999999", lw=0.6, zorder=1)
+    for c in contacts:
+        for n in names:
+            rr = sorted((r for r in rows if r["contact"] == c and r["name"] == n),
+                        key=lambda r: r["dt"])
+            if not rr:
+                continue
+            x = [r["dt"] for r in rr]
+            ls = "-" if n == "euler" else "none"
+            ax_e.errorbar(x, [r["effect"] for r in rr],
+                          yerr=[0.0 if not math.isfinite(r["effect_se"]) else r["effect_se"]
+                                for r in rr],
+                          color=colours[c], marker=markers[n], ms=4, lw=0.8, ls=ls,
+                          capsize=1.5, zorder=3)
+            ax_r.plot(x, [max(r["large_rot_per_time"], ROTATION_FLOOR) for r in rr],
+                      color=colours[c], marker=markers[n], ms=4, lw=0.8, ls=ls, zorder=3)
+            ax_m.errorbar(x, [r["mean"] for r in rr],
+                          yerr=[0.0 if not math.isfinite(r["mean_se"]) else r["mean_se"]
+                                for r in rr],
+                          color=colours[c], marker=markers[n], ms=4, lw=0.8, ls=ls,
+                          capsize=1.5, zorder=3)
+    for ax in axes:
+        ax.set_xscale("log")
+        ax.set_xlabel(r"step $\Delta t$ ($1/\bar g$)")
+        style.log_minor_off(ax)
+    ax_e.set_ylabel(r"$\langle s\rangle - \langle s\rangle_{\Delta t = 2.5\cdot 10^{-5}}$")
+    ax_e.set_title("step-size effect")
+    ax_r.set_yscale("log")
+    ax_r.set_ylim(bottom=0.5 * ROTATION_FLOOR)
+    ax_r.set_ylabel(r"steps with $|\Delta\theta|>0.05$ per $1/\bar g$")
+    ax_r.set_title("orientation chatter")
+    ax_m.set_ylabel(r"$\langle s\rangle$ ($A_0$)")
+    ax_m.set_title("observable")
+    for k, ax in enumerate(axes):
+        style.panel_label(ax, "ABC"[k], x=-0.14, y=1.02)
+    handles = [Line2D([], [], color=colours[c], lw=1.0, label=c.replace("_", " "))
+               for c in contacts]
+    handles += [Line2D([], [], color="k", marker=markers[n], ls="none", ms=4, label=n)
+                for n in names]
+    fig.legend(handles=handles, loc="upper center", ncol=len(handles), fontsize=6,
+               bbox_to_anchor=(0.5, 1.0), columnspacing=1.0, handletextpad=0.3)
+    return fig
+
+
+MAKERS = {"wp_integrators": make_wp_integrators, "wp_master": make_wp_master,
+          "wp_contact": make_wp_contact}
 
 
 def make(name: str, path: str | Path | None = None):

@@ -11,6 +11,12 @@ computed once per agent and evaluation, ``ux, uy``) and the velocities
     v_i = 1/(zeta A_i) [u_i u_i^T + kappa^-1 (I - u_i u_i^T)] F_i,
     omega_i = tau_i / (zeta J_i),   A_i = L_i w,  J_i = A_i (L_i^2 + w^2) / 12,  zeta = 1.
 
+Contact model (``Params.contact``): "manifold" (the default, MODEL.md) puts one point force
+at every point of the two-point contact manifold; "single_point" (``single_point=True``) puts
+the deepest point's force alone, the single closest-point contact of issue 9's control
+(``benchmarks/contact_control.py``): its torque flips sign as two nearly parallel agents pass
+through parallel.
+
 Broad phase: a listed pair whose L x w bounding boxes are apart
 (:func:`~microdomains.sim.neighbours.boxes_overlap`) cannot touch and is skipped; about 60 %
 of the listed pairs in a dense colony, at ~1/10 of the cost of a contact-kernel call.

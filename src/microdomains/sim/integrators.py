@@ -432,7 +432,10 @@ def spectral_estimate(system, steps: int = LANCZOS_STEPS) -> tuple[float, float]
     ``steps`` Lanczos steps on the symmetric M^{1/2} K M^{1/2} (the top Ritz value plus its
     residual bound |beta_k y_k|, so it approaches lambda_max from below and the residual
     covers the remaining gap; never above the Gershgorin bound, which is returned too).
-    Deterministic (fixed start vector, serial reductions). Calls ``system.prepare()``."""
+    Deterministic (fixed start vector, serial reductions). Calls ``system.prepare()``.
+    The linearisation is that of the two-point manifold also for ``contact="single_point"``
+    (the control): there it over-estimates lambda_max (one point is softer than two), which
+    only costs stages."""
     from scipy.linalg import eigh_tridiagonal
 
     system.prepare()
@@ -718,6 +721,9 @@ class _RKC(Integrator):
     S_MAX = 64
     #: a run with more rotation-guard rejections than this fails (dt far too large)
     MAX_REJECTIONS_PER_RUN = 100000
+    #: the step guards (module defaults; class attributes so a study can vary them per run)
+    rotation_guard: ClassVar[float] = ROTATION_GUARD
+    displacement_guard_over_w: ClassVar[float] = DISPLACEMENT_GUARD_OVER_W
 
     def __init__(self, params: Params) -> None:
         super().__init__(params)
@@ -816,7 +822,8 @@ class _RKC(Integrator):
                     _raise_non_finite(self.name)
                 y_prev2, y_prev = y_prev, y_new
             disp, rot = (_extent(y_prev, y0) if n else (0.0, 0.0))
-            if rot <= ROTATION_GUARD and disp <= DISPLACEMENT_GUARD_OVER_W * system.width:
+            if rot <= self.rotation_guard and disp <= (self.displacement_guard_over_w
+                                                       * system.width):
                 break
             # nonlinear failure (the linear bound does not see a contact that changes within
             # the step): reject, halve the step, keep the stages for the new step
@@ -824,8 +831,8 @@ class _RKC(Integrator):
             if self._stats["rejected_steps"] > self.MAX_REJECTIONS_PER_RUN:
                 raise FloatingPointError(
                     f"{self.name}: more than {self.MAX_REJECTIONS_PER_RUN} steps turned an "
-                    f"agent by > {ROTATION_GUARD} rad or moved one by > "
-                    f"{DISPLACEMENT_GUARD_OVER_W} w; use a smaller integrator.dt")
+                    f"agent by > {self.rotation_guard} rad or moved one by > "
+                    f"{self.displacement_guard_over_w} w; use a smaller integrator.dt")
             h *= 0.5
             cut = True
             self._stats["step_cuts"] += 1
