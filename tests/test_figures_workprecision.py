@@ -229,3 +229,9 @@ def test_contact_effect_is_the_seed_paired_difference_to_the_fine_step():
     data["windows"] = [w for w in data["windows"] if w["setting"] != wp.CONTACT_FINE]
     with pytest.raises(ValueError, match=r"no 'euler dt=2\.5e-05' windows for contact="):
         wp.summarise_contact(data)
+
+
+def test_cli_offers_every_work_precision_figure():
+    from microdomains.cli.figures import WP_NAMES
+
+    assert WP_NAMES == wp.NAMES

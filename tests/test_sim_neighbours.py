@@ -264,7 +264,7 @@ def _kernel_out(nl, P, x, y, theta, length, alive, n_tasks):
 
     n = len(x)
     work = [np.full(n, np.nan) for _ in range(9)]
-    _velocities(P, W, E, 1.5, x, y, theta, length, alive, nl.order, nl.start, nl.nbr,
+    _velocities(P, W, E, False, 1.5, x, y, theta, length, alive, nl.order, nl.start, nl.nbr,
                 nl.stripe_start, nl.twin, nl.absent, *work, n_tasks)
     return [a.copy() for a in work[:7]]
 

@@ -56,7 +56,8 @@ def test_shipped_configs_are_valid(name):
 def test_defaults_are_filled_for_every_section():
     cfg = wf.validate_config({})
     assert cfg["run"] == "default"
-    assert cfg["model"] == {"E": 1.8e5, "sigma_g": 0.2, "sigma_theta": 0.01, "kappa": 1.0}
+    assert cfg["model"] == {"E": 1.8e5, "sigma_g": 0.2, "sigma_theta": 0.01, "kappa": 1.0,
+                            "contact": "manifold"}
     assert cfg["analysis"]["bootstrap"] == {"n": 200, "block": "auto"}
     sel = wf.validate_config({"figures": {"f": {"s": {"P": [1]}}}})["figures"]["f"]["s"]
     assert sel["a_d"] == [4] and sel["replicates"] == 1

@@ -5,9 +5,10 @@ Draws one paper figure (PDF + PNG beside it) from the results of the run in ``--
 trajectory. A missing input stops with a message naming the file and the snakemake command
 that makes it (exit code 2).
 
-The work-precision figures ``wp_integrators`` and ``wp_master`` draw the committed benchmark
-results (``benchmarks/results/work_precision.json`` / ``master.json`` of the repository, or
-``--input FILE``); a missing file names the benchmark script that writes it.
+The work-precision figures ``wp_integrators``, ``wp_master`` and ``wp_contact`` draw the
+committed benchmark results (``benchmarks/results/work_precision.json`` / ``master.json`` /
+``contact_control.json`` of the repository, or ``--input FILE``); a missing file names the
+benchmark script that writes it.
 """
 
 from __future__ import annotations
@@ -15,7 +16,9 @@ from __future__ import annotations
 HELP = "draw a paper figure (PDF + PNG) or a movie from the workflow's results"
 
 #: work-precision figures drawn from benchmark results (microdomains.figures.workprecision)
-WP_NAMES = ("wp_integrators", "wp_master")
+#: (a literal, so that the CLI does not import matplotlib to parse its arguments; equal to
+#: microdomains.figures.workprecision.NAMES, tested)
+WP_NAMES = ("wp_integrators", "wp_master", "wp_contact")
 NAMES = ("fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "supp4", "supp5", *WP_NAMES, "movie")
 
 
@@ -29,9 +32,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--traj", help="movie: the trajectory file (traj.nc) to animate")
     parser.add_argument("--run-dir", help="results directory (default results/<run>)")
     parser.add_argument("--input",
-                        help="wp_integrators / wp_master: the benchmark json to draw (default: "
-                             "the repository's benchmarks/results/work_precision.json / "
-                             "master.json)")
+                        help=f"{' / '.join(WP_NAMES)}: the benchmark json to draw "
+                             "(default: the repository's, in benchmarks/results/)")
     parser.add_argument("--fps", type=float, default=None,
                         help="movie: frames per second (default 4)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
