@@ -14,8 +14,8 @@ integrator:
   # rkc1 at dt = 1e-3: at D = 150 its windows agree with the dt -> 0 fit of all rkc1 windows
   # (err <s> = +0.002 +- 0.009; benchmarks/results/work_precision_d150.md), 90-125 s per time
   # unit on 2 threads; ~2/3 of its steps are rejected and halved by the step guards (newborn
-  # daughters turning > 0.5 rad), which the observables need. Expect ~40 min per t = 30 cell
-  # on 2 threads, ~70 min on 1.
+  # daughters turning > 0.5 rad), which the observables need. A t = 30 cell took 40.2 min on
+  # 2 threads (benchmarks/results/paper_cell.md); expect ~70 min on 1.
   name: rkc1
   dt: 1.0e-3
 simulation:

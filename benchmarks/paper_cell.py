@@ -1,0 +1,145 @@
+"""One whole paper cell at D = 150 (issue 9): its wall time and its statistical uncertainty.
+
+The work-precision study at D = 150 (work_precision_d150.py) measures the integrator error on
+short windows and *estimates* a paper cell's uncertainty from the window noise. This script
+runs (or reuses) one real cell exactly as the workflow does -- ``python -m microdomains
+simulate --config config/paper.yaml`` (P = 1, a_d = 4, D = 150, t = 0 .. 30 from one founder,
+snapshots every 0.5) and ``python -m microdomains analyse`` (stationary frames from
+t_fill + 1, moving-block bootstrap over frames) -- and reports:
+
+- the wall time of the whole cell (recorded by the simulator in the trajectory, ``wall_time_s``),
+  against the issue's target of 10 minutes on 2 cores;
+- <s>, <s>_A and the tail weight with their bootstrap standard errors over the stationary
+  frames (autocorrelation included through the block length), the uncertainty of one
+  replicate; a paper cell pools PAPER_REPLICATES replicates, so se_cell = se / sqrt(3);
+- the criterion of issue 9: the integrator error of the default (rkc1, dt = 1e-3, from
+  work_precision_d150.json) against se_cell / 5, and the window-noise estimate of se_cell
+  that the study had to use before a cell existed.
+
+Usage: python benchmarks/paper_cell.py [--seed 1] [--threads 2] [--reuse]
+(the trajectory lives in benchmarks/results/paper_cell/, not committed; it takes ~45 minutes
+of both cores). Writes benchmarks/results/paper_cell.md + .json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import xarray as xr
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+CONFIG = ROOT / "config" / "paper.yaml"
+CELL = {"P": 1.0, "a_d": 4.0, "domain": 150.0, "t_end": 30.0}
+#: replicates per paper cell (config/paper.yaml), as in work_precision_d150.py
+PAPER_REPLICATES = 3
+#: the issue's target for a whole D = 150 cell on 2 cores (minutes)
+TARGET_MINUTES = 10.0
+DEFAULT_SETTING = "rkc1 dt=0.001"
+
+
+def cell_dir(seed: int) -> Path:
+    return RESULTS / "paper_cell" / f"P1_ad4_D150_seed{seed}"
+
+
+def run_cell(traj: Path, seed: int, threads: int) -> None:
+    traj.parent.mkdir(parents=True, exist_ok=True)
+    cmd = [sys.executable, "-m", "microdomains", "simulate", "--config", str(CONFIG),
+           "--P", "1", "--a-d", "4", "--domain", "150", "--seed", str(seed),
+           "--t-end", str(CELL["t_end"]), "--threads", str(threads), "--out", str(traj),
+           "--progress"]
+    subprocess.run(cmd, check=True)
+
+
+def check_cell(attrs: dict, seed: int) -> None:
+    for key, value in CELL.items():
+        if not math.isclose(float(attrs[key]), value):
+            raise SystemExit(f"the trajectory has {key}={attrs[key]}, expected {value}: "
+                             "remove it or pass --out-dir")
+    if int(attrs["seed"]) != seed:
+        raise SystemExit(f"the trajectory has seed {attrs['seed']}, expected {seed}")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--traj", type=Path, default=None,
+                    help="an existing trajectory of this cell (default: the script's own)")
+    args = ap.parse_args(argv)
+    traj = args.traj or cell_dir(args.seed) / "traj.nc"
+    if not traj.exists():
+        run_cell(traj, args.seed, args.threads)
+    with xr.open_dataset(traj) as ds:
+        tattrs = dict(ds.attrs)
+    check_cell(tattrs, args.seed)
+    stats = traj.with_name("stats.nc")
+    subprocess.run([sys.executable, "-m", "microdomains", "analyse", "--config", str(CONFIG),
+                    "--out", str(stats), "--quiet", str(traj)], check=True)
+    with xr.open_dataset(stats) as st:
+        sattrs = dict(st.attrs)
+        obs = {k: (float(st[k]), float(st[f"{k}_se"]))
+               for k in ("mean_size", "aw_mean_size", "tail_weight")}
+        n_stationary = int(st["stationary"].sum())
+    wp = json.loads((RESULTS / "work_precision_d150.json").read_text())
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from work_precision_d150 import dt_fit, paper_cell_uncertainty, summarise
+
+    fit = dt_fit(wp)
+    est = paper_cell_uncertainty(fit, wp["window"])
+    row = next(r for r in summarise(wp) if r["setting"] == DEFAULT_SETTING)
+    wall = float(tattrs["wall_time_s"])
+    se_rep = {k: v[1] for k, v in obs.items()}
+    se_cell = {k: v / math.sqrt(PAPER_REPLICATES) for k, v in se_rep.items()}
+    crit = {"mean": ("mean_size", row["err_mean"], row["se_mean"]),
+            "amean": ("aw_mean_size", row["err_amean"], row["se_amean"])}
+    out = {"cell": CELL | {"seed": args.seed}, "threads": int(tattrs["threads"]),
+           "wall_time_s": wall, "target_minutes": TARGET_MINUTES,
+           "code_version": tattrs["code_version"], "rhs_calls": int(tattrs["rhs_calls"]),
+           "integrator_steps": float(tattrs["integrator_steps"]),
+           "integrator_rejected_steps": float(tattrs["integrator_rejected_steps"]),
+           "n_plateau": float(sattrs["n_plateau"]), "t_stationary": float(sattrs["t_stationary"]),
+           "n_stationary_frames": n_stationary,
+           "bootstrap_block": int(sattrs["bootstrap_block"]),
+           "observables": {k: {"value": v, "se_replicate": s, "se_cell": se_cell[k]}
+                           for k, (v, s) in obs.items()},
+           "se_cell_estimate_from_windows": {"mean_size": est["mean"],
+                                             "aw_mean_size": est["amean"]},
+           "default_error": {k: {"err": e, "err_se": s, "se_cell_over_5": se_cell[o] / 5}
+                             for k, (o, e, s) in crit.items()}}
+    (RESULTS / "paper_cell.json").write_text(json.dumps(out, indent=1))
+    L = ["# One whole paper cell at D = 150 (paper_cell.py)", "",
+         f"code {out['code_version']}; P = 1, a_d = 4, D = 150, seed {args.seed}, t = 0..30 "
+         f"from one founder with config/paper.yaml (rkc1 dt = 1e-3, E = 1.8e5), "
+         f"{out['threads']} threads; stationary from t = {out['t_stationary']:.2f} "
+         f"({n_stationary} frames, N ~ {out['n_plateau']:.0f}); moving-block bootstrap over "
+         f"frames (block {out['bootstrap_block']} frames). A paper cell pools "
+         f"{PAPER_REPLICATES} replicates: se_cell = se / sqrt({PAPER_REPLICATES}).", "",
+         f"- wall time of the whole cell: {wall / 60:.1f} min on {out['threads']} threads "
+         f"(target <= {TARGET_MINUTES:g} min: {wall / 60 / TARGET_MINUTES:.1f}x over); "
+         f"{out['rhs_calls']} force evaluations, {out['integrator_steps']:.0f} steps, "
+         f"{out['integrator_rejected_steps']:.0f} rejected", "",
+         "| observable | value | se (one replicate) | se_cell | se_cell / 5 "
+         "| se_cell estimated from the windows |", "|---|---|---|---|---|---|"]
+    for k, (v, s) in obs.items():
+        e = out["se_cell_estimate_from_windows"].get(k)
+        L.append(f"| {k} | {v:.4g} | {s:.3g} | {se_cell[k]:.3g} | {se_cell[k] / 5:.3g} | "
+                 f"{'-' if e is None else f'{e:.3g}'} |")
+    L += ["", f"Criterion of issue 9 for the default ({DEFAULT_SETTING}, error from "
+          "work_precision_d150.md):", ""]
+    for o, e, s in crit.values():
+        ok = abs(e) + 2 * s < se_cell[o] / 5
+        L.append(f"- {o}: err = {e:+.3g} +- {s:.2g} against se_cell / 5 = {se_cell[o] / 5:.3g}: "
+                 + ("met (|err| + 2 se below)" if ok else "not resolved (|err| + 2 se above)"))
+    (RESULTS / "paper_cell.md").write_text("\n".join(L) + "\n")
+    print("\n".join(L))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
