@@ -435,7 +435,7 @@ def test_rkc_rejects_and_halves_a_step_that_turns_an_agent_too_far():
 def test_rkc_stage_pass_equals_the_numpy_recursion_bitwise(order2):
     """The fused stage pass computes mu Y1 + nu Y2 + (mu~ h) F [+ (g0 Y0 + (g~ h) F0)] in the
     numpy association order, bit for bit, and counts non-finite velocities."""
-    from microdomains.sim.integrators import _extent, _rkc_first, _rkc_stage
+    from microdomains.sim.integrators import _extent, _rkc_stage, _rkc_start
 
     rng = np.random.default_rng(7)
     n = 257
@@ -452,13 +452,16 @@ def test_rkc_stage_pass_equals_the_numpy_recursion_bitwise(order2):
     f[2, 9] = np.inf
     assert _rkc_stage(mu, nu, muth, g0, gth, order2, yp, ypp, f[0], f[1], f[2], y0, f0,
                       out) == 2
-    # first pass: copies of the state and F(Y0), Y1 = Y0 + (mu~_1 h) F(Y0)
+    # start pass: copies of the state and of F(Y0), non-finite entries counted
     q = rng.standard_normal((3, n))
-    y0c, f0c, y1 = (np.empty((3, n)) for _ in range(3))
-    assert _rkc_first(q[0], q[1], q[2], f[0], f[1], f[2], muth, y0c, f0c, y1) == 2
+    y0c, f0c = np.empty((3, n)), np.empty((3, n))
+    assert _rkc_start(q[0], q[1], q[2], f[0], f[1], f[2], y0c, f0c) == 2
     assert np.array_equal(y0c, q) and np.array_equal(f0c, f, equal_nan=True)
-    fin = np.isfinite(f)
-    assert np.array_equal(y1[fin], (q + muth * f)[fin])
+    # Y1 = Y0 + (mu~_1 h) F(Y0) is the stage pass with mu = 1, nu = 0, bit for bit
+    fin = np.isfinite(f).all(axis=0)
+    y1 = np.empty((3, n))
+    _rkc_stage(1.0, 0.0, muth, 0.0, 0.0, False, q, q, f[0], f[1], f[2], q, f, y1)
+    assert np.array_equal(y1[:, fin], (q + muth * f)[:, fin])
     disp, rot = _extent(yp, ypp)
     assert disp == np.sqrt(np.max((yp[0] - ypp[0]) ** 2 + (yp[1] - ypp[1]) ** 2))
     assert rot == np.max(np.abs(yp[2] - ypp[2]))

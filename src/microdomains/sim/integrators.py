@@ -463,9 +463,9 @@ def spectral_estimate(system, steps: int = LANCZOS_STEPS) -> tuple[float, float]
 
 
 @njit
-def _rkc_first(x, y, theta, fx, fy, fo, muth, y0, f0, y1):
-    """Start of an RKC step in one pass: y0 = q, f0 = f(q), y1 = y0 + (mu~_1 h) f0 for the
-    (3, n) buffers; returns the number of non-finite entries of f0 (0 = all finite).
+def _rkc_start(x, y, theta, fx, fy, fo, y0, f0):
+    """Start of an RKC step in one pass: y0 = q and f0 = F(q) as (3, n) buffers (kept across
+    rejections); returns the number of non-finite entries of F(q) (0 = all finite).
 
     These per-stage passes are serial on purpose: ~60 us at N = 13 000, while a parallel
     region measured 45-180 us on this machine's two vCPUs (waking the idle one costs more
@@ -478,9 +478,6 @@ def _rkc_first(x, y, theta, fx, fy, fo, muth, y0, f0, y1):
         y0[0, i] = x[i]
         y0[1, i] = y[i]
         y0[2, i] = theta[i]
-        y1[0, i] = x[i] + muth * fx[i]
-        y1[1, i] = y[i] + muth * fy[i]
-        y1[2, i] = theta[i] + muth * fo[i]
         bad += (not math.isfinite(fx[i])) + (not math.isfinite(fy[i])) + (
             not math.isfinite(fo[i]))
     return bad
@@ -799,7 +796,7 @@ class _RKC(Integrator):
         n = st.n
         y0, f0, *ring = self._buffers(n)
         fx, fy, fo, _ = system.rhs()
-        bad = _rkc_first(st.x, st.y, st.theta, fx, fy, fo, 0.0, y0, f0, ring[0])
+        bad = _rkc_start(st.x, st.y, st.theta, fx, fy, fo, y0, f0)
         if bad:
             _raise_non_finite(self.name)
         evals = 1
