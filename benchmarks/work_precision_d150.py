@@ -62,20 +62,28 @@ SKIN_OVER_W = 0.4
 #: (label, integrator, params, integrator class-attribute overrides or None)
 #: (dt = 1e-2 is not in the list: the rotation guard rejected more steps than it accepted,
 #: 21 of 17 in 0.04 time units, ~1500 s per time unit; measured once with this scene)
+#: The points of the dt -> 0 fit keep the step guards they were measured with (rotation
+#: 0.5 rad, displacement 0.2 w: the defaults before 2026-12-15), so a rerun reproduces them;
+#: the guard variants are compared with the fit's dt -> 0 reference, which no guard touches.
+GUARDS_FIT = {"rotation_guard": 0.5, "displacement_guard_over_w": 0.2}
 SETTINGS = [
-    ("rkc1 dt=0.003", "rkc1", {"dt": 3e-3}, None),
-    ("rkc1 dt=0.001", "rkc1", {"dt": 1e-3}, None),
-    ("rkc1 dt=0.001 gershgorin", "rkc1", {"dt": 1e-3}, {"RHO_METHOD": "gershgorin"}),
+    ("rkc1 dt=0.003", "rkc1", {"dt": 3e-3}, GUARDS_FIT),
+    ("rkc1 dt=0.001", "rkc1", {"dt": 1e-3}, GUARDS_FIT),
+    ("rkc1 dt=0.001 gershgorin", "rkc1", {"dt": 1e-3},
+     {**GUARDS_FIT, "RHO_METHOD": "gershgorin"}),
     # looser step guards: at D = 150 most rejections are newborn daughters turning > 0.5 rad
     # or moving > 0.2 w in one step (the rigid parent's torque balance is gone)
     ("rkc1 dt=0.001 guards 1/0.4", "rkc1", {"dt": 1e-3},
      {"rotation_guard": 1.0, "displacement_guard_over_w": 0.4}),
-    ("rkc1 dt=0.0003", "rkc1", {"dt": 3e-4}, None),
+    # only the displacement guard loosened: it made all but ~10 % of the rejections above
+    ("rkc1 dt=0.001 guards 0.5/0.4", "rkc1", {"dt": 1e-3},
+     {"rotation_guard": 0.5, "displacement_guard_over_w": 0.4}),
+    ("rkc1 dt=0.0003", "rkc1", {"dt": 3e-4}, GUARDS_FIT),
 ]
 #: the two smallest steps, extrapolated to dt -> 0 (first order)
-REFERENCE = [("rkc1 dt=0.0002", "rkc1", {"dt": 2e-4}, None),
-             ("rkc1 dt=0.0001", "rkc1", {"dt": 1e-4}, None)]
-TRAJ_REF = ("rkc1 dt=2.5e-05", "rkc1", {"dt": 2.5e-5}, None)
+REFERENCE = [("rkc1 dt=0.0002", "rkc1", {"dt": 2e-4}, GUARDS_FIT),
+             ("rkc1 dt=0.0001", "rkc1", {"dt": 1e-4}, GUARDS_FIT)]
+TRAJ_REF = ("rkc1 dt=2.5e-05", "rkc1", {"dt": 2.5e-5}, GUARDS_FIT)
 #: clusters larger than this (units of newborn area) count in the A10 observable
 A10_SIZE = 10.0
 
@@ -98,8 +106,13 @@ def is_variant(label: str) -> bool:
     return any(tag in label for tag in VARIANT_TAGS)
 
 
-def make_run(P, D, E, seed, scene, name, kw, overrides):
-    p = Params(P=P, a_d=4.0, domain=D, E=E, seed=seed + 1000, integrator=name, **kw)
+#: the division noise of a window from scene ``seed`` is seeded with seed + this offset;
+#: more offsets (``--rng``) give more windows per scene (replicates of the same start)
+RNG_OFFSET = 1000
+
+
+def make_run(P, D, E, seed, scene, name, kw, overrides, rng=RNG_OFFSET):
+    p = Params(P=P, a_d=4.0, domain=D, E=E, seed=seed + rng, integrator=name, **kw)
     run = _Run.from_state(p, copy_state(scene), SKIN_OVER_W * p.width)
     for attr, value in (overrides or {}).items():
         if not hasattr(run.integrator, attr):
@@ -114,9 +127,9 @@ def observables(sizes: np.ndarray) -> dict:
             "a10": float(sizes[sizes > A10_SIZE].sum() / total)}
 
 
-def window(P, D, E, seed, scene, setting, discard, length, every, edges):
+def window(P, D, E, seed, scene, setting, discard, length, every, edges, rng=RNG_OFFSET):
     lab, name, kw, overrides = setting
-    p, run = make_run(P, D, E, seed, scene, name, kw, overrides)
+    p, run = make_run(P, D, E, seed, scene, name, kw, overrides, rng)
     t = run.advance(scene.t, scene.t + discard)
     frames = []
     w0 = time.perf_counter()
@@ -130,7 +143,7 @@ def window(P, D, E, seed, scene, setting, discard, length, every, edges):
     sizes = np.concatenate(frames)
     counts, _, _ = histogram_sizes(sizes, edges)
     per_frame = [observables(f) for f in frames]
-    return {"setting": lab, "seed": seed, "N": int(run.state.n_alive),
+    return {"setting": lab, "seed": seed, "rng": rng, "N": int(run.state.n_alive),
             "wall_per_time": wall / length,
             "rhs_per_time": (st["rhs_evals"] - ev0) / length,
             "rejected_steps": st["rejected_steps"], "max_step_rotation": st["max_step_rotation"],
@@ -201,6 +214,32 @@ PAPER_REPLICATES = 3
 PAPER_STATIONARY = 19.0
 
 
+def _key(rec: dict) -> tuple:
+    """A window's identity: setting, scene seed and division-noise offset."""
+    return rec["setting"], rec["seed"], rec.get("rng", RNG_OFFSET)
+
+
+#: the variants are also compared with this setting window by window (same scene, same
+#: division noise: common random numbers)
+PAIRED_BASE = "rkc1 dt=0.001"
+
+
+def paired(data: dict, label: str, base: str = PAIRED_BASE) -> dict | None:
+    """Mean and standard error of (label - base) over windows with the same scene seed and
+    division-noise offset; None without common windows."""
+    by = {_key(r)[1:]: r for r in data["windows"] if r["setting"] == base}
+    pairs = [(r, by[_key(r)[1:]]) for r in data["windows"]
+             if r["setting"] == label and _key(r)[1:] in by]
+    if not pairs:
+        return None
+    out = {"n": len(pairs)}
+    for k in OBS:
+        d = np.array([a[k] - b[k] for a, b in pairs])
+        out[k] = (float(d.mean()), float(d.std(ddof=1) / math.sqrt(len(d)))
+                  if len(d) > 1 else math.nan)
+    return out
+
+
 def dt_fit(data: dict) -> dict:
     """Per observable, the least-squares fit y(seed, dt) = a_seed + b dt over all windows of
     the Lanczos rkc1 settings (seed offsets, one common slope): the dt -> 0 extrapolation
@@ -241,28 +280,28 @@ def paper_cell_uncertainty(fit: dict, window: float) -> dict:
 def summarise(data: dict) -> list[dict]:
     """Per setting: cost, and the error b dt +- se(b) dt from :func:`dt_fit`."""
     fit = dt_fit(data)
-    by = {}
+    by: dict[str, list] = {}
     for r in data["windows"]:
-        by.setdefault(r["setting"], {})[r["seed"]] = r
+        by.setdefault(r["setting"], []).append(r)
     rows = []
     for lab in [s[0] for s in SETTINGS + REFERENCE]:
-        recs = by.get(lab, {})
+        recs = by.get(lab, [])
         if not recs:
             continue
         dt = float(lab.split("dt=")[1].split()[0])
         quiet = [c["wall_per_time"] for c in data.get("cost", []) if c["setting"] == lab]
-        row = {"setting": lab, "seeds": len(recs), "dt": dt,
-               "wall_per_time": float(np.mean([r["wall_per_time"] for r in recs.values()])),
+        row = {"setting": lab, "windows": len(recs), "dt": dt,
+               "wall_per_time": float(np.mean([r["wall_per_time"] for r in recs])),
                "wall_quiet": float(min(quiet)) if quiet else math.nan,
-               "rhs_per_time": float(np.mean([r["rhs_per_time"] for r in recs.values()])),
-               "rejected": float(np.sum([r["rejected_steps"] for r in recs.values()])),
-               "max_rot": float(np.max([r["max_step_rotation"] for r in recs.values()])),
-               "stages_max": float(np.max([r["stages_max"] for r in recs.values()]))}
+               "rhs_per_time": float(np.mean([r["rhs_per_time"] for r in recs])),
+               "rejected": float(np.sum([r["rejected_steps"] for r in recs])),
+               "max_rot": float(np.max([r["max_step_rotation"] for r in recs])),
+               "stages_max": float(np.max([r["stages_max"] for r in recs]))}
         for k in OBS:
-            row[k] = float(np.mean([r[k] for r in recs.values()]))
+            row[k] = float(np.mean([r[k] for r in recs]))
             # this setting's own windows against the fitted dt -> 0 values of their seeds
-            row[f"dev_{k}"] = float(np.mean([r[k] - fit[k]["ref"][s] for s, r in recs.items()
-                                             if s in fit[k]["ref"]]))
+            row[f"dev_{k}"] = float(np.mean([r[k] - fit[k]["ref"][r["seed"]] for r in recs
+                                             if r["seed"] in fit[k]["ref"]]))
             if is_variant(lab):  # not in the fit: its own deviation +- the window noise
                 row[f"err_{k}"] = row[f"dev_{k}"]
                 row[f"se_{k}"] = fit[k]["sigma_window"] / math.sqrt(len(recs))
@@ -349,6 +388,17 @@ def write_outputs(data: dict) -> None:
         for r in data["trajectory"]:
             L.append(f"| {r['seed']} | {r['setting']} | {r['max']:.2e} | {r['median']:.2e} | "
                      f"{r['wall_per_time']:.1f} |")
+    prs = [(lab, paired(data, lab)) for lab in [s[0] for s in SETTINGS + REFERENCE]
+           if lab != PAIRED_BASE]
+    prs = [(lab, q) for lab, q in prs if q is not None]
+    if prs:
+        L += ["", f"Paired with {PAIRED_BASE} (windows from the same scene with the same "
+              "division noise, i.e. common random numbers; mean difference +- its standard "
+              "error over pairs):", "",
+              "| setting | pairs | d<s> | d<s>_A | dA10 |", "|---|---|---|---|---|"]
+        for lab, q in prs:
+            L.append(f"| {lab} | {q['n']} | " + " | ".join(
+                f"{q[k][0]:+.3g} ± {q[k][1]:.2g}" for k in OBS) + " |")
     L += ["", f"Total wall time of the windows: {data.get('total_wall_s', 0):.0f} s."]
     out = RESULTS / "work_precision_d150.md"
     with atomic_path(out) as tmp:
@@ -375,6 +425,9 @@ def main(argv=None) -> int:
                     "machine)")
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--settings", nargs="+", default=None, help="only these labels")
+    ap.add_argument("--rng", type=int, nargs="+", default=[RNG_OFFSET],
+                    help="division-noise seeds of the windows (scene seed + offset): more "
+                    "offsets = more windows per scene")
     ap.add_argument("--append", action="store_true", help="keep the windows of the json")
     ap.add_argument("--table-only", action="store_true")
     args = ap.parse_args(argv)
@@ -406,11 +459,10 @@ def main(argv=None) -> int:
     for seed in (args.seeds if args.phase in ("windows", "all") else []):
         scene = load_scene(1.0, 150.0, args.E, seed)
         print(f"scene seed {seed}: N = {scene.n_alive}, t = {scene.t:.2f}", file=sys.stderr)
-        for setting in chosen:
+        for setting, rng in ((s, o) for o in args.rng for s in chosen):
             rec = window(1.0, 150.0, args.E, seed, scene, setting, args.discard, args.window,
-                         args.every, edges)
-            data["windows"] = [r for r in data["windows"]
-                               if not (r["setting"] == rec["setting"] and r["seed"] == seed)]
+                         args.every, edges, rng)
+            data["windows"] = [r for r in data["windows"] if _key(r) != _key(rec)]
             data["windows"].append(rec)
             print(f"  {rec['setting']:26s} {rec['wall_per_time']:7.1f} s/t "
                   f"<s>={rec['mean']:.3f} <s>_A={rec['amean']:.2f} A10={rec['a10']:.4f} "
