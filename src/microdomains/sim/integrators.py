@@ -42,11 +42,15 @@ ROTATION_WARN = 0.05
 #: a D = 150 scene at E = 1e4, dt = 1e-3: single steps turning agents by 6.8 rad (rkc1) and
 #: 42 rad (rkc2) without the guard)
 ROTATION_GUARD = 0.5
-#: ... or moves an agent further than this many widths (the Verlet skin is 0.4 w: a larger
-#: step can pass a neighbour it never saw). The linear bound does not cover contacts that
-#: change within the step: at the calibrated E = 1.8e5, P = 0, D = 30, rkc1 dt = 1e-3 moved
-#: single agents by 2.5 w in one step without this guard (0.035 w at E = 1e4)
-DISPLACEMENT_GUARD_OVER_W = 0.2
+#: ... or moves an agent further than this many widths: a blow-up guard. The linear bound
+#: does not cover contacts that change within the step: at the calibrated E = 1.8e5, P = 0,
+#: D = 30, rkc1 dt = 1e-3 moved single agents by 2.5 w in one step without it (0.035 w at
+#: E = 1e4). The neighbour list needs no budget from it (every stage's rhs checks the list).
+#: 0.4 w, not the 0.2 w of before: at D = 150 newborn daughters move 0.12-0.25 w in their
+#: first rkc1 step (dt = 1e-3), so 0.2 w rejected a third of the attempts (27 380 against
+#: 18 290 force evaluations per time unit) without a measurable effect on the observables
+#: (benchmarks/work_precision_d150.py, variant "guards 0.5/0.4")
+DISPLACEMENT_GUARD_OVER_W = 0.4
 #: damping of RKC1 (Verwer et al. 1990: 0.05 keeps |R| <= 1 - eps/3 inside the interval)
 RKC1_DAMPING = 0.05
 #: damping of RKC2 (Sommeijer, Shampine & Verwer 1997)
