@@ -40,7 +40,6 @@ CELL = {"P": 1.0, "a_d": 4.0, "domain": 150.0, "t_end": 30.0}
 PAPER_REPLICATES = 3
 #: the issue's target for a whole D = 150 cell on 2 cores (minutes)
 TARGET_MINUTES = 10.0
-DEFAULT_SETTING = "rkc1 dt=0.001"
 
 
 def cell_dir(seed: int) -> Path:
@@ -88,7 +87,8 @@ def main(argv=None) -> int:
         n_stationary = int(st["stationary"].sum())
     wp = json.loads((RESULTS / "work_precision_d150.json").read_text())
     sys.path.insert(0, str(ROOT / "benchmarks"))
-    from work_precision_d150 import dt_fit, paper_cell_uncertainty, summarise
+    from work_precision_d150 import (DEFAULT_SETTING, dt_fit, paper_cell_uncertainty,
+                                     summarise)
 
     fit = dt_fit(wp)
     est = paper_cell_uncertainty(fit, wp["window"])

@@ -62,10 +62,11 @@ SKIN_OVER_W = 0.4
 #: (label, integrator, params, integrator class-attribute overrides or None)
 #: (dt = 1e-2 is not in the list: the rotation guard rejected more steps than it accepted,
 #: 21 of 17 in 0.04 time units, ~1500 s per time unit; measured once with this scene)
-#: The points of the dt -> 0 fit keep the step guards they were measured with (rotation
-#: 0.5 rad, displacement 0.2 w: the defaults before 2026-12-15), so a rerun reproduces them;
-#: the guard variants are compared with the fit's dt -> 0 reference, which no guard touches.
-GUARDS_FIT = {"rotation_guard": 0.5, "displacement_guard_over_w": 0.2}
+#: The points of the dt -> 0 fit keep the step guards and damping they were measured with
+#: (rotation 0.5 rad, displacement 0.2 w, eps = 0.05: the defaults before 2026-12-15), so a
+#: rerun reproduces them; the variants are compared with the fit's dt -> 0 reference, which
+#: neither the guards nor the damping touch.
+GUARDS_FIT = {"rotation_guard": 0.5, "displacement_guard_over_w": 0.2, "damping": 0.05}
 SETTINGS = [
     ("rkc1 dt=0.003", "rkc1", {"dt": 3e-3}, GUARDS_FIT),
     ("rkc1 dt=0.001", "rkc1", {"dt": 1e-3}, GUARDS_FIT),
@@ -74,12 +75,17 @@ SETTINGS = [
     # looser step guards: at D = 150 most rejections are newborn daughters turning > 0.5 rad
     # or moving > 0.2 w in one step (the rigid parent's torque balance is gone)
     ("rkc1 dt=0.001 guards 1/0.4", "rkc1", {"dt": 1e-3},
-     {"rotation_guard": 1.0, "displacement_guard_over_w": 0.4}),
+     {"rotation_guard": 1.0, "displacement_guard_over_w": 0.4, "damping": 0.05}),
     # only the displacement guard loosened: it made all but ~10 % of the rejections above
     ("rkc1 dt=0.001 guards 0.5/0.4", "rkc1", {"dt": 1e-3},
-     {"rotation_guard": 0.5, "displacement_guard_over_w": 0.4}),
+     {"rotation_guard": 0.5, "displacement_guard_over_w": 0.4, "damping": 0.05}),
+    # ... and the stiff modes damped (eps = 1): newborns relax instead of ringing
+    ("rkc1 dt=0.001 guards 0.5/0.4 damping 1", "rkc1", {"dt": 1e-3},
+     {"rotation_guard": 0.5, "displacement_guard_over_w": 0.4, "damping": 1.0}),
     ("rkc1 dt=0.0003", "rkc1", {"dt": 3e-4}, GUARDS_FIT),
 ]
+#: the setting the package defaults reproduce (schema dt, integrators.py guards; tested)
+DEFAULT_SETTING = "rkc1 dt=0.001 guards 0.5/0.4 damping 1"
 #: the two smallest steps, extrapolated to dt -> 0 (first order)
 REFERENCE = [("rkc1 dt=0.0002", "rkc1", {"dt": 2e-4}, GUARDS_FIT),
              ("rkc1 dt=0.0001", "rkc1", {"dt": 1e-4}, GUARDS_FIT)]

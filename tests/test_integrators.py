@@ -258,10 +258,10 @@ def test_spectral_estimate_of_a_contact_free_state_is_zero():
     assert spectral_estimate(sysm) == (0.0, 0.0)
 
 
-@pytest.mark.parametrize("order", [1, 2])
-def test_rkc_stability_polynomial_is_consistent_and_bounded_on_its_interval(order):
+@pytest.mark.parametrize("order, eps", [(1, None), (1, 0.05), (2, None)])
+def test_rkc_stability_polynomial_is_consistent_and_bounded_on_its_interval(order, eps):
     for s in (2, 3, 5, 9):
-        c = rkc_coefficients(s, order)
+        c = rkc_coefficients(s, order, eps)
         z = np.linspace(-c["beta"], 0.0, 2001)
         y0 = np.ones_like(z)
         yp2, yp = y0, y0 + c["mut"][1] * z * y0
@@ -281,8 +281,36 @@ def test_rkc_stability_polynomial_is_consistent_and_bounded_on_its_interval(orde
             y.append(yn)
         err = abs(y[-1] - math.exp(-hz))
         assert err < 2.0 * hz ** (order + 1), (s, order, err)
-    assert rkc_coefficients(10, 1)["beta"] > 1.9 * 100
+    assert rkc_coefficients(10, 1, 0.05)["beta"] > 1.9 * 100
+    assert rkc_coefficients(10, 1)["beta"] > 1.25 * 100  # the default eps = 1
     assert rkc_coefficients(10, 2)["beta"] > 0.6 * 100
+
+
+@pytest.mark.parametrize("s", [2, 3, 5, 9, 20])
+def test_rkc1_default_damping_halves_stiff_modes_every_step(s):
+    """Away from z = 0 (where w0 + w1 z lies in [-1, 1]) |R(z)| <= 1 / T_s(w0): below 0.5 at
+    the default eps = RKC1_DAMPING = 1 (a newborn's fast relaxation decays), while
+    eps = 0.05 lets stiff modes keep 95 % of their amplitude per step."""
+    from microdomains.sim.integrators import RKC1_DAMPING
+
+    def stiff_max(eps):
+        c = rkc_coefficients(s, 1, eps)
+        e = RKC1_DAMPING if eps is None else eps
+        w0 = 1.0 + e / s**2
+        w1 = (1.0 + w0) / c["beta"]
+        z = np.linspace(-c["beta"], -(w0 - 1.0) / w1, 4001)
+        y2, y1 = np.ones_like(z), 1.0 + c["mut"][1] * z
+        for j in range(2, s + 1):
+            y2, y1 = y1, c["mu"][j] * y1 + c["nu"][j] * y2 + c["mut"][j] * z * y1
+        return float(np.max(np.abs(y1))), 1.0 / math.cosh(s * math.acosh(w0))
+
+    worst, bound = stiff_max(None)
+    assert worst <= bound + 1e-9
+    assert worst < 0.5
+    worst_old, _ = stiff_max(0.05)
+    assert worst_old > 0.9
+    with pytest.raises(ValueError, match="damping"):
+        rkc_coefficients(s, 1, 0.0)
 
 
 def _pair_rows():
@@ -465,3 +493,25 @@ def test_rkc_stage_pass_equals_the_numpy_recursion_bitwise(order2):
     disp, rot = _extent(yp, ypp)
     assert disp == np.sqrt(np.max((yp[0] - ypp[0]) ** 2 + (yp[1] - ypp[1]) ** 2))
     assert rot == np.max(np.abs(yp[2] - ypp[2]))
+
+
+def test_d150_study_default_setting_is_what_the_package_defaults_run():
+    """benchmarks/work_precision_d150.py measures the default under the label DEFAULT_SETTING;
+    its integrator, step and guards must be Params()'s and the integrator's, or the README's
+    numbers describe another setting."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "work_precision_d150.py"
+    spec = importlib.util.spec_from_file_location("_wp_d150", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    _, name, kw, overrides = next(s for s in mod.SETTINGS if s[0] == mod.DEFAULT_SETTING)
+    p = Params()
+    assert (name, kw) == (p.integrator, {"dt": p.dt})
+    integ = make_integrator(p)
+    assert overrides, "the default setting must state its guards"
+    for attr, value in overrides.items():
+        assert getattr(integ, attr) == value, attr
+    # the points of the dt -> 0 fit pin other guards, so they are not the default
+    assert mod.GUARDS_FIT["damping"] != integ.damping

@@ -51,8 +51,14 @@ ROTATION_GUARD = 0.5
 #: 18 290 force evaluations per time unit) without a measurable effect on the observables
 #: (benchmarks/work_precision_d150.py, variant "guards 0.5/0.4")
 DISPLACEMENT_GUARD_OVER_W = 0.4
-#: damping of RKC1 (Verwer et al. 1990: 0.05 keeps |R| <= 1 - eps/3 inside the interval)
-RKC1_DAMPING = 0.05
+#: damping eps of RKC1. |R(z)| <= 1/T_s(1 + eps/s^2) ~ 1/cosh(sqrt(2 eps)) away from z = 0:
+#: eps = 0.05 (Verwer et al. 1990; beta ~ 1.93 s^2) damps a stiff mode by only 0.95 per
+#: step, so a newborn daughter's fast relaxation (the stiffest modes at D = 150) rings for
+#: tens of steps; eps = 1 damps it by 0.46 per step for beta ~ 1.26 s^2 (1.24x the stages).
+#: Measured at D = 150, dt = 1e-3 (work_precision_d150.py --phase newborn): newborn
+#: orientation error against dt = 2.5e-5 after 0.01-0.02 time units 0.6-0.7x that of
+#: eps = 0.05, with the 0.4 w displacement guard at 0.78x the force evaluations
+RKC1_DAMPING = 1.0
 #: damping of RKC2 (Sommeijer, Shampine & Verwer 1997)
 RKC2_DAMPING = 2.0 / 13.0
 
@@ -625,7 +631,7 @@ class Adaptive(Integrator):
         return t_stop if h >= remaining * (1.0 - STEP_COUNT_RTOL) else t + h
 
 
-def rkc_coefficients(s: int, order: int) -> dict:
+def rkc_coefficients(s: int, order: int, eps: float | None = None) -> dict:
     """Coefficients of the damped Runge-Kutta-Chebyshev method with ``s`` stages.
 
     order 1 (damping eps = RKC1_DAMPING; Verwer, Hundsdorfer & Sommeijer 1990)::
@@ -643,7 +649,8 @@ def rkc_coefficients(s: int, order: int) -> dict:
              + gt_j h F(y),  gt_j = -a_{j-1} mut_j
 
     Stability (both): |R(z)| <= 1 on [-beta, 0], beta = (1 + w0) / w1
-    (~1.93 s^2 for order 1, ~0.65 s^2 for order 2).
+    (order 1: ~1.93 s^2 at eps = 0.05, ~1.26 s^2 at eps = 1; order 2: ~0.65 s^2).
+    ``eps`` overrides the damping (> 0).
 
     Returns dict with arrays ``mu, nu, mut, gt`` (s + 1,) (index j = stage) and ``beta``.
     """
@@ -651,7 +658,10 @@ def rkc_coefficients(s: int, order: int) -> dict:
         raise ValueError(f"rkc2 needs s >= 2 stages, got {s}")
     if s < 1:
         raise ValueError(f"rkc needs s >= 1 stages, got {s}")
-    eps = RKC1_DAMPING if order == 1 else RKC2_DAMPING
+    if eps is None:
+        eps = RKC1_DAMPING if order == 1 else RKC2_DAMPING
+    if not eps > 0.0:
+        raise ValueError(f"rkc damping eps={eps!r} must be > 0")
     w0 = 1.0 + eps / (s * s)
     T = np.zeros(s + 1)
     dT = np.zeros(s + 1)
@@ -725,13 +735,15 @@ class _RKC(Integrator):
     #: the step guards (module defaults; class attributes so a study can vary them per run)
     rotation_guard: ClassVar[float] = ROTATION_GUARD
     displacement_guard_over_w: ClassVar[float] = DISPLACEMENT_GUARD_OVER_W
+    #: damping eps of the Chebyshev polynomial (RKC1_DAMPING / RKC2_DAMPING per subclass)
+    damping: ClassVar[float] = RKC1_DAMPING
 
     def __init__(self, params: Params) -> None:
         super().__init__(params)
         self._stats.update({"stages": 0.0, "stages_max": 0.0, "rho_refreshes": 0.0,
                             "rho": -1.0, "rho_n": -1.0, "rho_age": 0.0, "rho_builds": -1.0,
                             "step_cuts": 0.0})
-        self._coef: dict[int, dict] = {}
+        self._coef: dict[tuple, dict] = {}
         self._buf: list[np.ndarray] | None = None
         #: tests/benchmarks only: use exactly this many stages (stability not checked)
         self.fixed_stages: int | None = None
@@ -744,9 +756,10 @@ class _RKC(Integrator):
         return self._buf
 
     def _coefficients(self, s: int) -> dict:
-        if s not in self._coef:
-            self._coef[s] = rkc_coefficients(s, self.order)
-        return self._coef[s]
+        key = (s, self.damping)
+        if key not in self._coef:
+            self._coef[key] = rkc_coefficients(s, self.order, self.damping)
+        return self._coef[key]
 
     def _rho(self, system) -> float:
         st = self._stats
@@ -775,7 +788,9 @@ class _RKC(Integrator):
     def stages_for(self, z: float) -> int:
         """Smallest admissible s with beta(s) >= z (z = safety h rho); S_MAX + 1 if none."""
         s_min = self.order
-        s = max(s_min, math.ceil(math.sqrt(max(z, 0.0) / (1.9 if self.order == 1 else 0.6))))
+        # first guess from beta(s) ~ beta(S_MAX) (s / S_MAX)^2, then exact searches
+        c2 = self._coefficients(self.S_MAX)["beta"] / self.S_MAX**2
+        s = max(s_min, min(self.S_MAX, math.ceil(math.sqrt(max(z, 0.0) / c2))))
         while s > s_min and self._coefficients(s - 1)["beta"] >= z:
             s -= 1
         while s <= self.S_MAX and self._coefficients(s)["beta"] < z:
@@ -862,6 +877,7 @@ class RKC2(_RKC):
 
     name = "rkc2"
     order = 2
+    damping = RKC2_DAMPING
 
 
 def make_integrator(params: Params) -> Integrator:
