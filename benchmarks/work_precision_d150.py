@@ -27,8 +27,17 @@ script on scenes grown by the production protocol:
 5. Short-horizon trajectory error after ``--horizon`` from the scene (ids of agents that did
    not divide), against rkc1 at dt = 2.5e-5.
 
-Usage: python benchmarks/work_precision_d150.py [--seeds 1 2] [--phase windows|cost|all]
-       [--append] [--table-only]
+6. Newborn daughters (``--phase newborn``): their relaxation sets the step at D = 150. The
+   agents born within ``--newborn-horizon`` of the scene, matched by (parent id, daughter),
+   against rkc1 at dt = 2.5e-5: orientation error (median, 90th percentile, shares above
+   0.01 rad and above the clustering tolerance) and position error. Short, deterministic
+   (no chaos within 0.02 time units) and cheap: a sharp look at the mechanism behind the
+   windows' biases.
+7. Window replicates (``--rng``): more windows per scene with other division noise; every
+   variant is also paired window by window with rkc1 dt = 1e-3 (common random numbers).
+
+Usage: python benchmarks/work_precision_d150.py [--seeds 1 2] [--rng 1000 ...]
+       [--phase windows|cost|newborn|all] [--settings LABEL ...] [--append] [--table-only]
 Writes benchmarks/results/work_precision_d150.md + .json.
 """
 
@@ -45,6 +54,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from microdomains.clusters import DEFAULT_TOLERANCE
 from microdomains.provenance import atomic_path, code_version
 from microdomains.sim import Params
 from microdomains.sim.integrators import spectral_estimate
@@ -204,6 +214,38 @@ def interleaved_cost(P, D, E, seed, scene, settings, rounds, span, euler_span):
                "of_best": float(min(walls["euler"]) / min(walls[k]))}
               for k in runs if k != "euler"]
     return cost_rows, euler, ratios
+
+
+def newborns(P, D, E, seed, scene, setting, horizon):
+    """Agents born within ``horizon`` of the scene, keyed by (parent id, id parity): the key
+    does not depend on the order of division events (ids do), and daughter 0 always gets the
+    parity of next_id, which stays odd. Returns ({key: (theta, x, y)}, rhs per time unit)."""
+    lab, name, kw, overrides = setting
+    _, run = make_run(P, D, E, seed, scene, name, kw, overrides)
+    run.advance(scene.t, scene.t + horizon)
+    st = run.state
+    born = (st.alive == 1) & (st.birth_time > scene.t)
+    out = {(int(pp), int(i) % 2): (float(th), float(x), float(y))
+           for pp, i, th, x, y in zip(st.parent_id[born], st.id[born], st.theta[born],
+                                      st.x[born], st.y[born], strict=True)}
+    return out, run.integrator.stats()["rhs_evals"] / horizon
+
+
+def newborn_error(f: dict, ref: dict, w: float) -> dict:
+    """Orientation and position error of the newborns present in both runs: median and 90th
+    percentile of |theta - theta_ref| (wrapped), the fractions above 0.01 rad and above the
+    clustering tolerance, and the median |r - r_ref| / w."""
+    keys = [k for k in f if k in ref]
+    if not keys:
+        raise RuntimeError("no newborn in common with the reference: horizon too short")
+    dth = np.array([abs((f[k][0] - ref[k][0] + math.pi) % (2 * math.pi) - math.pi)
+                    for k in keys])
+    dr = np.array([math.hypot(f[k][1] - ref[k][1], f[k][2] - ref[k][2]) / w for k in keys])
+    return {"n": len(keys), "dtheta_median": float(np.median(dth)),
+            "dtheta_p90": float(np.quantile(dth, 0.9)),
+            "frac_above_0.01": float(np.mean(dth > 0.01)),
+            "frac_above_tol": float(np.mean(dth > DEFAULT_TOLERANCE)),
+            "dr_median": float(np.median(dr))}
 
 
 def trajectory(P, D, E, seed, scene, setting, horizon):
@@ -394,6 +436,22 @@ def write_outputs(data: dict) -> None:
         for r in data["trajectory"]:
             L.append(f"| {r['seed']} | {r['setting']} | {r['max']:.2e} | {r['median']:.2e} | "
                      f"{r['wall_per_time']:.1f} |")
+    if data.get("newborn"):
+        nb = data["newborn"]
+        L += ["", f"Newborn daughters (``--phase newborn``, code "
+              f"{data.get('newborn_code_version', '-')}): agents born within "
+              f"{nb[0]['horizon']} time units of the scene, matched by parent and daughter, "
+              f"against {TRAJ_REF[0]}; |dtheta| in rad, |dr| in w, rhs per time unit over "
+              "the horizon:", "",
+              "| seed | setting | newborns | median abs dtheta | p90 | share > 0.01 rad "
+              f"| share > {DEFAULT_TOLERANCE:g} rad | median abs dr | rhs / time unit |",
+              "|---|---|---|---|---|---|---|---|---|"]
+        for r in sorted(nb, key=lambda r: (r["seed"], [s[0] for s in SETTINGS].index(
+                r["setting"]) if r["setting"] in [s[0] for s in SETTINGS] else 99)):
+            L.append(f"| {r['seed']} | {r['setting']} | {r['n']} | {r['dtheta_median']:.4f} | "
+                     f"{r['dtheta_p90']:.4f} | {r['frac_above_0.01']:.3f} | "
+                     f"{r['frac_above_tol']:.3f} | {r['dr_median']:.4f} | "
+                     f"{r['rhs_per_time']:.0f} |")
     prs = [(lab, paired(data, lab)) for lab in [s[0] for s in SETTINGS + REFERENCE]
            if lab != PAIRED_BASE]
     prs = [(lab, q) for lab, q in prs if q is not None]
@@ -425,7 +483,9 @@ def main(argv=None) -> int:
     ap.add_argument("--cost-span", type=float, default=0.01,
                     help="each setting's block per cost round (time units)")
     ap.add_argument("--cost-rounds", type=int, default=6)
-    ap.add_argument("--phase", choices=["windows", "cost", "all"], default="all",
+    ap.add_argument("--newborn-horizon", type=float, default=0.02,
+                    help="newborn phase: compare agents born within this time (units)")
+    ap.add_argument("--phase", choices=["windows", "cost", "newborn", "all"], default="all",
                     help="windows: observables + trajectory errors per seed; cost: wall time "
                     "per setting and Euler's, from the first seed's scene (run it on a quiet "
                     "machine)")
@@ -461,6 +521,23 @@ def main(argv=None) -> int:
                                                     args.euler_span)
         data["cost"], data["euler"], data["ratios"] = cost_rows, [euler], ratios
         data["cost_code_version"] = code_version()
+        jpath.write_text(json.dumps(data, indent=1))
+    for seed in (args.seeds if args.phase in ("newborn", "all") else []):
+        scene = load_scene(1.0, 150.0, args.E, seed)
+        ref, _ = newborns(1.0, 150.0, args.E, seed, scene, TRAJ_REF, args.newborn_horizon)
+        w = Params(a_d=4.0).width
+        data.setdefault("newborn", [])
+        for setting in [s for s in SETTINGS if args.settings is None or s[0] in args.settings]:
+            f, rhs = newborns(1.0, 150.0, args.E, seed, scene, setting, args.newborn_horizon)
+            rec = {"seed": seed, "setting": setting[0], "horizon": args.newborn_horizon,
+                   "rhs_per_time": rhs, **newborn_error(f, ref, w)}
+            data["newborn"] = [r for r in data["newborn"]
+                               if (r["seed"], r["setting"]) != (seed, setting[0])]
+            data["newborn"].append(rec)
+            print(f"  newborns {setting[0]:38s} n={rec['n']} dtheta median "
+                  f"{rec['dtheta_median']:.4f} > 0.01: {rec['frac_above_0.01']:.3f}",
+                  file=sys.stderr, flush=True)
+        data["newborn_code_version"] = code_version()
         jpath.write_text(json.dumps(data, indent=1))
     for seed in (args.seeds if args.phase in ("windows", "all") else []):
         scene = load_scene(1.0, 150.0, args.E, seed)
