@@ -92,6 +92,8 @@ SETTINGS = [
     # ... and the stiff modes damped (eps = 1): newborns relax instead of ringing
     ("rkc1 dt=0.001 guards 0.5/0.4 damping 1", "rkc1", {"dt": 1e-3},
      {"rotation_guard": 0.5, "displacement_guard_over_w": 0.4, "damping": 1.0}),
+    ("rkc1 dt=0.001 guards 0.5/0.4 damping 0.5", "rkc1", {"dt": 1e-3},
+     {"rotation_guard": 0.5, "displacement_guard_over_w": 0.4, "damping": 0.5}),
     ("rkc1 dt=0.0003", "rkc1", {"dt": 3e-4}, GUARDS_FIT),
 ]
 #: the setting the package defaults reproduce (schema dt, integrators.py guards; tested)
