@@ -443,14 +443,19 @@ def write_outputs(data: dict) -> None:
         L += ["", f"Newborn daughters (``--phase newborn``, code "
               f"{data.get('newborn_code_version', '-')}): agents born within "
               f"{nb[0]['horizon']} time units of the scene, matched by parent and daughter, "
-              f"against {TRAJ_REF[0]}; |dtheta| in rad, |dr| in w, rhs per time unit over "
-              "the horizon:", "",
-              "| seed | setting | newborns | median abs dtheta | p90 | share > 0.01 rad "
-              f"| share > {DEFAULT_TOLERANCE:g} rad | median abs dr | rhs / time unit |",
-              "|---|---|---|---|---|---|---|---|---|"]
-        for r in sorted(nb, key=lambda r: (r["seed"], [s[0] for s in SETTINGS].index(
-                r["setting"]) if r["setting"] in [s[0] for s in SETTINGS] else 99)):
-            L.append(f"| {r['seed']} | {r['setting']} | {r['n']} | {r['dtheta_median']:.4f} | "
+              "against the reference named (rkc1 at a tiny step, or explicit Euler at "
+              "0.5 / lambda_max, where no stiff mode rings); |dtheta| in rad, |dr| in w, rhs "
+              "per time unit over the horizon:", "",
+              "| seed | reference | setting | newborns | median abs dtheta | p90 "
+              f"| share > 0.01 rad | share > {DEFAULT_TOLERANCE:g} rad | median abs dr "
+              "| rhs / time unit |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
+        order = [TRAJ_REF[0]] + [s[0] for s in SETTINGS]
+        for r in sorted(nb, key=lambda r: (r["seed"], r.get("ref", TRAJ_REF[0]),
+                                           order.index(r["setting"])
+                                           if r["setting"] in order else 99)):
+            L.append(f"| {r['seed']} | {r.get('ref', TRAJ_REF[0])} | {r['setting']} | "
+                     f"{r['n']} | {r['dtheta_median']:.4f} | "
                      f"{r['dtheta_p90']:.4f} | {r['frac_above_0.01']:.3f} | "
                      f"{r['frac_above_tol']:.3f} | {r['dr_median']:.4f} | "
                      f"{r['rhs_per_time']:.0f} |")
@@ -485,6 +490,9 @@ def main(argv=None) -> int:
     ap.add_argument("--cost-span", type=float, default=0.01,
                     help="each setting's block per cost round (time units)")
     ap.add_argument("--cost-rounds", type=int, default=6)
+    ap.add_argument("--newborn-ref", choices=["rkc", "euler"], default="rkc",
+                    help="newborn phase reference: rkc1 dt = 2.5e-5, or explicit Euler at "
+                    "0.5 / lambda_max (R = 1 + z >= 0 on the spectrum: no stiff mode rings)")
     ap.add_argument("--newborn-horizon", type=float, default=0.02,
                     help="newborn phase: compare agents born within this time (units)")
     ap.add_argument("--phase", choices=["windows", "cost", "newborn", "all"], default="all",
@@ -526,15 +534,25 @@ def main(argv=None) -> int:
         jpath.write_text(json.dumps(data, indent=1))
     for seed in (args.seeds if args.phase in ("newborn", "all") else []):
         scene = load_scene(1.0, 150.0, args.E, seed)
-        ref, _ = newborns(1.0, 150.0, args.E, seed, scene, TRAJ_REF, args.newborn_horizon)
+        ref_setting = TRAJ_REF
+        if args.newborn_ref == "euler":
+            _, probe = make_run(1.0, 150.0, args.E, seed, scene, "rkc1", {"dt": 1e-3}, None)
+            probe.system.prepare()
+            lam = spectral_estimate(probe.system, steps=60)[0]
+            ref_setting = (f"euler dt={0.5 / lam:.3g}", "euler", {"dt": 0.5 / lam}, None)
+        ref, _ = newborns(1.0, 150.0, args.E, seed, scene, ref_setting, args.newborn_horizon)
         w = Params(a_d=4.0).width
         data.setdefault("newborn", [])
-        for setting in [s for s in SETTINGS if args.settings is None or s[0] in args.settings]:
+        chosen_nb = [s for s in SETTINGS if args.settings is None or s[0] in args.settings]
+        if args.newborn_ref == "euler":
+            chosen_nb = [TRAJ_REF, *chosen_nb]
+        for setting in chosen_nb:
             f, rhs = newborns(1.0, 150.0, args.E, seed, scene, setting, args.newborn_horizon)
             rec = {"seed": seed, "setting": setting[0], "horizon": args.newborn_horizon,
-                   "rhs_per_time": rhs, **newborn_error(f, ref, w)}
+                   "ref": ref_setting[0], "rhs_per_time": rhs, **newborn_error(f, ref, w)}
             data["newborn"] = [r for r in data["newborn"]
-                               if (r["seed"], r["setting"]) != (seed, setting[0])]
+                               if (r["seed"], r["setting"], r.get("ref", TRAJ_REF[0]))
+                               != (seed, setting[0], ref_setting[0])]
             data["newborn"].append(rec)
             print(f"  newborns {setting[0]:38s} n={rec['n']} dtheta median "
                   f"{rec['dtheta_median']:.4f} > 0.01: {rec['frac_above_0.01']:.3f}",

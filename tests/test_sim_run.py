@@ -120,6 +120,27 @@ def test_interrupted_run_resumes_bit_identically(small_run, tmp_path):
         assert ds.attrs[k] == ref.attrs[k], k
 
 
+def test_code_version_is_taken_at_start_and_a_resume_records_the_earlier_one(tmp_path,
+                                                                             monkeypatch):
+    """A commit during a long run must not relabel it: the version is the one the process
+    started with; a run resumed from another version's checkpoint says so."""
+    import microdomains.sim.run as run_mod
+
+    versions = iter(["v-start", "v-later"] + ["v-later"] * 1000)
+    monkeypatch.setattr(run_mod, "code_version", lambda: next(versions))
+    p = SMALL.replace(domain=8.0)
+    ds = simulate(p, 1.5)
+    assert ds.attrs["code_version"] == "v-start"
+    assert "earlier_code_versions" not in ds.attrs
+    versions = iter(["v-old"] + ["v-new"] * 1000)
+    out = tmp_path / "v.nc"
+    with pytest.raises(SimulationInterrupted):
+        simulate(p, 1.5, out=out, checkpoint_minutes=1e-9, stop_after_checkpoints=1)
+    ds = simulate(p, 1.5, out=out)
+    assert ds.attrs["code_version"] == "v-new"
+    assert ds.attrs["earlier_code_versions"] == "v-old"
+
+
 def test_checkpoint_of_other_parameters_is_refused(tmp_path):
     out = tmp_path / "x.nc"
     p = SMALL.replace(domain=8.0)

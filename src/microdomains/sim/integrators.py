@@ -48,16 +48,19 @@ ROTATION_GUARD = 0.5
 #: E = 1e4). The neighbour list needs no budget from it (every stage's rhs checks the list).
 #: 0.4 w, not the 0.2 w of before: at D = 150 newborn daughters move 0.12-0.25 w in their
 #: first rkc1 step (dt = 1e-3), so 0.2 w rejected a third of the attempts (27 380 against
-#: 18 290 force evaluations per time unit) without a measurable effect on the observables
-#: (benchmarks/work_precision_d150.py, variant "guards 0.5/0.4")
+#: 18 290 force evaluations per time unit). The halved steps did resolve the newborns'
+#: relaxation: with eps = 0.05 the 0.4 w guard alone raised their orientation error 1.5x
+#: (<s> -0.014 +- 0.008); with RKC1_DAMPING = 1 it is below the old default's
+#: (benchmarks/work_precision_d150.py, variants "guards 0.5/0.4 ...")
 DISPLACEMENT_GUARD_OVER_W = 0.4
 #: damping eps of RKC1. |R(z)| <= 1/T_s(1 + eps/s^2) ~ 1/cosh(sqrt(2 eps)) away from z = 0:
 #: eps = 0.05 (Verwer et al. 1990; beta ~ 1.93 s^2) damps a stiff mode by only 0.95 per
 #: step, so a newborn daughter's fast relaxation (the stiffest modes at D = 150) rings for
 #: tens of steps; eps = 1 damps it by 0.46 per step for beta ~ 1.26 s^2 (1.24x the stages).
 #: Measured at D = 150, dt = 1e-3 (work_precision_d150.py --phase newborn): newborn
-#: orientation error against dt = 2.5e-5 after 0.01-0.02 time units 0.6-0.7x that of
-#: eps = 0.05, with the 0.4 w displacement guard at 0.78x the force evaluations
+#: orientation error against dt = 2.5e-5 after 0.02 time units 0.6-0.8x that of eps = 0.05
+#: with the 0.2 w guard, at 0.79x its force evaluations (with the 0.4 w guard); eps = 0.5
+#: was cheaper still but biased <s> by -0.026 +- 0.008
 RKC1_DAMPING = 1.0
 #: damping of RKC2 (Sommeijer, Shampine & Verwer 1997)
 RKC2_DAMPING = 2.0 / 13.0

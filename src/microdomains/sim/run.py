@@ -96,6 +96,11 @@ class _Run:
         self.frames: list[dict] = []
         self.counters = {"divisions": 0, "removals": 0, "wall_time_s": 0.0, "resumes": 0,
                          "neighbour_builds": 0, "max_overlap": 0.0}
+        #: the code this process runs, taken when the run starts: a commit or an edit made
+        #: while a long run is going must not be recorded as the code that produced it
+        self.code_version = code_version()
+        #: code versions of the processes that wrote the checkpoints this run resumed from
+        self.earlier_code_versions: list[str] = []
 
     # ---- founder and events -------------------------------------------------------------
     def found(self) -> None:
@@ -222,7 +227,8 @@ class _Run:
                          "neighbour_builds": self.counters["neighbour_builds"]
                          + self.system.nlist.n_builds,
                          "rhs_calls": self.system.n_rhs},
-            "code_version": code_version(),
+            "code_version": self.code_version,
+            "earlier_code_versions": self.earlier_code_versions,
         }
         arrays["info"] = np.frombuffer(json.dumps(info).encode(), dtype=np.uint8)
         with atomic_path(path) as tmp, open(tmp, "wb") as fh:
@@ -267,6 +273,9 @@ class _Run:
         self.system.n_rhs = int(counters.pop("rhs_calls"))
         self.counters.update(counters)
         self.counters["resumes"] += 1
+        before = [*info.get("earlier_code_versions", []), info.get("code_version", "unknown")]
+        self.earlier_code_versions = [v for i, v in enumerate(before)
+                                      if v != self.code_version and v not in before[:i]]
         offs = np.concatenate([[0], np.cumsum(arrays["frame_counts"])])
         self.times = [float(t) for t in times]
         self.frames = [
@@ -283,7 +292,9 @@ class _Run:
         a.update(width=p.width, division_length=p.division_length,
                  newborn_length=p.newborn_length, t_end=float(t_end),
                  snapshot_every=float(snapshot_every), neighbour_skin=self.skin,
-                 rng="numpy PCG64", threads=int(threads), code_version=code_version())
+                 rng="numpy PCG64", threads=int(threads), code_version=self.code_version)
+        if self.earlier_code_versions:  # resumed from checkpoints of other code
+            a["earlier_code_versions"] = " ".join(self.earlier_code_versions)
         for k, v in self.integrator.stats().items():
             a[f"integrator_{k}"] = float(v) if math.isfinite(v) else -1.0
         c = dict(self.counters)
