@@ -11,11 +11,11 @@ model:
   # with the centre pressure p ~ R^2.
   E: 1.8e+5
 integrator:
-  # rkc1 at dt = 1e-3: at D = 150 its windows agree with the dt -> 0 fit of all rkc1 windows
-  # (err <s> = +0.002 +- 0.009; benchmarks/results/work_precision_d150.md), 90-125 s per time
-  # unit on 2 threads; ~2/3 of its steps are rejected and halved by the step guards (newborn
-  # daughters turning > 0.5 rad), which the observables need. A t = 30 cell took 40.2 min on
-  # 2 threads (benchmarks/results/paper_cell.md); expect ~70 min on 1.
+  # rkc1 at dt = 1e-3 (damping eps = 1, step guards 0.5 rad / 0.4 w: integrators.py): at
+  # D = 150 its windows agree with the dt -> 0 fit of all rkc1 windows (err <s> = -0.002 +-
+  # 0.008; benchmarks/results/work_precision_d150.md), 71-108 s per time unit on 2 threads,
+  # 9.1x below explicit Euler at its stability limit. A t = 30 cell took 35.6 min on 2
+  # threads (benchmarks/results/paper_cell.md).
   name: rkc1
   dt: 1.0e-3
 simulation:
