@@ -376,7 +376,7 @@ def write_outputs(data: dict) -> None:
          "one slope; the dt -> 0 extrapolation using every window). err = b dt +- se(b) dt; "
          "'window - ref' = this setting's windows minus the fitted a_seed (mean over seeds), "
          "whose scatter is the window noise sigma_w (the gershgorin and guards variants are not "
-         "in the fit: their err is their own 'window - ref' +- sigma_w / sqrt(seeds)). "
+         "in the fit: their err is their own 'window - ref' +- sigma_w / sqrt(windows)). "
          "Paper-cell uncertainty "
          "se_cell = sigma_w / "
          f"sqrt({PAPER_REPLICATES} replicates x {PAPER_STATIONARY:g} time units / window), "
