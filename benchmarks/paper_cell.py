@@ -16,9 +16,10 @@ t_fill + 1, moving-block bootstrap over frames) -- and reports:
   work_precision_d150.json) against se_cell / 5, and the window-noise estimate of se_cell
   that the study had to use before a cell existed.
 
-Usage: python benchmarks/paper_cell.py [--seed 1] [--threads 2] [--reuse]
-(the trajectory lives in benchmarks/results/paper_cell/, not committed; it takes ~45 minutes
-of both cores). Writes benchmarks/results/paper_cell.md + .json.
+Usage: python benchmarks/paper_cell.py [--seed 1] [--threads 2] [--traj FILE]
+(the trajectory lives in benchmarks/results/paper_cell/, not committed, and is reused when it
+exists; a new one takes ~35-45 minutes of both cores).
+Writes benchmarks/results/paper_cell.md + .json.
 """
 
 from __future__ import annotations
@@ -32,12 +33,21 @@ from pathlib import Path
 
 import xarray as xr
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from work_precision_d150 import (  # noqa: E402
+    DEFAULT_SETTING,
+    PAPER_REPLICATES,
+    dt_fit,
+    paper_cell_uncertainty,
+    summarise,
+)
+
+from microdomains.provenance import atomic_path  # noqa: E402
+
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 CONFIG = ROOT / "config" / "paper.yaml"
 CELL = {"P": 1.0, "a_d": 4.0, "domain": 150.0, "t_end": 30.0}
-#: replicates per paper cell (config/paper.yaml), as in work_precision_d150.py
-PAPER_REPLICATES = 3
 #: the issue's target for a whole D = 150 cell on 2 cores (minutes)
 TARGET_MINUTES = 10.0
 
@@ -59,7 +69,7 @@ def check_cell(attrs: dict, seed: int) -> None:
     for key, value in CELL.items():
         if not math.isclose(float(attrs[key]), value):
             raise SystemExit(f"the trajectory has {key}={attrs[key]}, expected {value}: "
-                             "remove it or pass --out-dir")
+                             "remove it or pass --traj")
     if int(attrs["seed"]) != seed:
         raise SystemExit(f"the trajectory has seed {attrs['seed']}, expected {seed}")
 
@@ -86,10 +96,6 @@ def main(argv=None) -> int:
                for k in ("mean_size", "aw_mean_size", "tail_weight")}
         n_stationary = int(st["stationary"].sum())
     wp = json.loads((RESULTS / "work_precision_d150.json").read_text())
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    from work_precision_d150 import (DEFAULT_SETTING, dt_fit, paper_cell_uncertainty,
-                                     summarise)
-
     fit = dt_fit(wp)
     est = paper_cell_uncertainty(fit, wp["window"])
     row = next(r for r in summarise(wp) if r["setting"] == DEFAULT_SETTING)
@@ -112,7 +118,8 @@ def main(argv=None) -> int:
                                              "aw_mean_size": est["amean"]},
            "default_error": {k: {"err": e, "err_se": s, "se_cell_over_5": se_cell[o] / 5}
                              for k, (o, e, s) in crit.items()}}
-    (RESULTS / "paper_cell.json").write_text(json.dumps(out, indent=1))
+    with atomic_path(RESULTS / "paper_cell.json") as tmp:
+        tmp.write_text(json.dumps(out, indent=1))
     L = ["# One whole paper cell at D = 150 (paper_cell.py)", "",
          f"code {out['code_version']}; P = 1, a_d = 4, D = 150, seed {args.seed}, t = 0..30 "
          f"from one founder with config/paper.yaml (rkc1 dt = 1e-3, E = 1.8e5), "
@@ -136,7 +143,8 @@ def main(argv=None) -> int:
         ok = abs(e) + 2 * s < se_cell[o] / 5
         L.append(f"- {o}: err = {e:+.3g} +- {s:.2g} against se_cell / 5 = {se_cell[o] / 5:.3g}: "
                  + ("met (|err| + 2 se below)" if ok else "not resolved (|err| + 2 se above)"))
-    (RESULTS / "paper_cell.md").write_text("\n".join(L) + "\n")
+    with atomic_path(RESULTS / "paper_cell.md") as tmp:
+        tmp.write_text("\n".join(L) + "\n")
     print("\n".join(L))
     return 0
 
