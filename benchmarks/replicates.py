@@ -4,25 +4,37 @@ At D = 150 the two whole cells run so far (previous and current rkc1 default, se
 in <s> by 0.09, 3x their bootstrap errors (benchmarks/results/paper_cell.md). Either a default
 is biased over times the 0.7-unit windows of work_precision_d150.py cannot see, or the
 bootstrap over one cell's frames underestimates the error of a replicate (slow colony-scale
-memory). D = 150 cells cost ~36 min each; this script asks the same two questions where whole
+memory). D = 150 cells cost ~36 min each; this script asks these questions where whole
 cells are cheap (D = 40, E = 1.3e4: ~5 % median overlap, N ~ 950, as bench_sim.py):
 
 - per setting, the scatter of <s> between seeds against the mean bootstrap error of one cell
   (ratio ~ 1: the bootstrap is right; >> 1: it underestimates);
 - the difference between the settings' means over seeds, with its standard error from the
-  between-seed scatter.
+  between-seed scatter;
+- the default's bias against dt -> 0. A first-order method's bias is b dt + O(dt^2); at
+  dt = 1e-3 it is too small to resolve with a few whole cells, so the default's rkc1 is also
+  run at dt = 2e-3, 4e-3 and 8e-3 and against a dt = 1e-4 reference, and b is fitted over all
+  those cells (:func:`dt_fit`; the slope is resolved where the bias is large). The fitted
+  bias at 1e-3 is what the criterion "error < a fifth of a paper cell's uncertainty" is
+  checked against.
 
-Settings: the package default and the previous default (rkc1 damping 0.05, displacement
-guard 0.2 w), set as integrator class attributes for the run. Cells as the workflow runs
-them (simulate from one founder, snapshots every 0.5; analyse_trajectory).
+Settings: the package default, the previous default (rkc1 damping 0.05, displacement
+guard 0.2 w; set as integrator class attributes for the run) and the default at other steps.
+Cells as the workflow runs them (simulate from one founder, snapshots every 0.5;
+analyse_trajectory).
 
 Usage: python benchmarks/replicates.py [--seeds 1 2 3 4 5] [--domain 40] [--t-end 30]
+       [--settings ...] [--append] [--workers 2]
+--workers N runs N cells at once, one numba thread each (results are bit-identical for any
+thread count, tests/test_sim_run.py; two one-thread cells are ~1.2x the throughput of one
+two-thread cell here, benchmarks/results/throughput.md); wall_s is then a concurrent time.
 Writes benchmarks/results/replicates.md + .json.
 """
 
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import contextlib
 import json
 import math
@@ -43,9 +55,19 @@ RESULTS = Path(__file__).resolve().parent / "results"
 #: The reference: rkc1 at dt = 1e-4, where h lambda_max ~ 2 at D = 40 (no stiff mode rings).
 SETTINGS = {"default": ({}, {}),
             "previous default": ({}, {"damping": 0.05, "displacement_guard_over_w": 0.2}),
-            "reference dt=1e-4": ({"dt": 1e-4}, {})}
+            "reference dt=1e-4": ({"dt": 1e-4}, {}),
+            "dt=2e-3": ({"dt": 2e-3}, {}),
+            "dt=4e-3": ({"dt": 4e-3}, {}),
+            "dt=8e-3": ({"dt": 8e-3}, {})}
 REFERENCE = "reference dt=1e-4"
 OBS = ("mean_size", "aw_mean_size")
+#: replicates pooled per paper cell (config/paper.yaml)
+PAPER_REPLICATES = 3
+#: the default's integrator at several steps: a first-order method's bias is b dt + O(dt^2),
+#: so b fitted where the bias is large enough to resolve with a few seeds bounds the bias
+#: at the default's dt = 1e-3, which no affordable number of cells resolves directly
+DT_FAMILY = {"reference dt=1e-4": 1e-4, "default": 1e-3, "dt=2e-3": 2e-3, "dt=4e-3": 4e-3,
+             "dt=8e-3": 8e-3}
 
 
 @contextlib.contextmanager
@@ -78,6 +100,16 @@ def run_cell(seed: int, domain: float, E: float, t_end: float, setting: tuple) -
     return out
 
 
+def _one_thread_worker() -> None:
+    import numba
+    numba.set_num_threads(1)
+
+
+def _run_job(job: tuple) -> tuple:
+    lab, seed, domain, E, t_end = job
+    return lab, seed, run_cell(seed, domain, E, t_end, SETTINGS[lab])
+
+
 def summarise(rows: list[dict]) -> dict:
     out = {}
     for lab in SETTINGS:
@@ -103,6 +135,61 @@ def summarise(rows: list[dict]) -> dict:
             "value": float(np.mean([by[lab, sd][k] - by[base, sd][k] for sd in seeds])),
             "se": float(np.std([by[lab, sd][k] - by[base, sd][k] for sd in seeds], ddof=1)
                         / math.sqrt(len(seeds)))} for k in OBS}}
+    out["pooled"] = pooled_scatter(rows)
+    out["dt_fit"] = dt_fit(rows)
+    return out
+
+
+def pooled_scatter(rows: list[dict]) -> dict:
+    """Between-seed scatter pooled over the settings (each about its own mean) against the
+    bootstrap: ratio = sqrt(sum (y - mean_setting)^2 / sum (n - 1) <se^2>_setting), and a
+    paper cell's uncertainty se_cell = pooled sd / sqrt(PAPER_REPLICATES)."""
+    labs = [lab for lab in SETTINGS if sum(r["setting"] == lab for r in rows) >= 2]
+    if not labs:
+        return {}
+    out = {"settings": labs}
+    for k in OBS:
+        ss = boot = 0.0
+        dof = 0
+        for lab in labs:
+            v = np.array([r[k] for r in rows if r["setting"] == lab])
+            se = np.array([r[f"{k}_se"] for r in rows if r["setting"] == lab])
+            ss += float(((v - v.mean()) ** 2).sum())
+            boot += float((se**2).mean()) * (len(v) - 1)
+            dof += len(v) - 1
+        sd = math.sqrt(ss / dof)
+        out[k] = {"dof": dof, "sd": sd, "ratio": math.sqrt(ss / boot),
+                  "se_cell": sd / math.sqrt(PAPER_REPLICATES)}
+    return out
+
+
+def dt_fit(rows: list[dict]) -> dict:
+    """Least squares y = a + b dt over every cell of DT_FAMILY (one line per observable);
+    se(b) from the residual scatter; bias at the default = b * 1e-3 against the fitted
+    dt -> 0 value a. Needs cells at >= 3 steps."""
+    rs = [r for r in rows if r["setting"] in DT_FAMILY]
+    if len({r["setting"] for r in rs}) < 3:
+        return {}
+    dt = np.array([DT_FAMILY[r["setting"]] for r in rs])
+    X = np.column_stack([np.ones_like(dt), dt])
+    out = {"n_cells": len(rs), "steps": sorted(set(dt.tolist()))}
+    for k in OBS:
+        y = np.array([r[k] for r in rs])
+        coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+        res = y - X @ coef
+        s2 = float(res @ res) / (len(y) - 2)
+        cov = s2 * np.linalg.inv(X.T @ X)
+        # linearity check: the dt^2 coefficient of a quadratic fit, in units of its se
+        X2 = np.column_stack([X, dt**2])
+        c2, *_ = np.linalg.lstsq(X2, y, rcond=None)
+        r2 = y - X2 @ c2
+        cov2 = float(r2 @ r2) / (len(y) - 3) * np.linalg.inv(X2.T @ X2)
+        out[k] = {"a": float(coef[0]), "a_se": float(math.sqrt(cov[0, 0])),
+                  "quadratic_t": float(c2[2] / math.sqrt(cov2[2, 2])),
+                  "b": float(coef[1]), "b_se": float(math.sqrt(cov[1, 1])),
+                  "bias_at_default": float(coef[1] * DT_FAMILY["default"]),
+                  "bias_at_default_se": float(math.sqrt(cov[1, 1]) * DT_FAMILY["default"]),
+                  "residual_sd": float(math.sqrt(s2))}
     return out
 
 
@@ -128,6 +215,24 @@ def write(data: dict) -> None:
         L += ["", f"{name}, over {d['n']} common seeds (se from the scatter of the paired "
               "differences): " + ", ".join(f"{k} {d[k]['value']:+.3f} ± {d[k]['se']:.3f}"
                                          for k in OBS)]
+    pool = s.get("pooled", {})
+    if pool:
+        L += ["", f"Scatter between seeds pooled over {len(pool['settings'])} settings: "
+              + "; ".join(
+            f"{k}: sd {pool[k]['sd']:.3f} = {pool[k]['ratio']:.2f} x the bootstrap se "
+            f"({pool[k]['dof']} degrees of freedom), so a paper cell of {PAPER_REPLICATES} "
+            f"replicates has se_cell = {pool[k]['se_cell']:.3f} and se_cell / 5 = "
+            f"{pool[k]['se_cell'] / 5:.4f}" for k in OBS)]
+    fit = s.get("dt_fit", {})
+    if fit:
+        L += ["", f"Fit y = a + b dt over the {fit['n_cells']} cells at dt = "
+              f"{', '.join(f'{x:g}' for x in fit['steps'])} (default damping and guards; se from "
+              "the residual scatter): " + "; ".join(
+                  f"{k}: a = {fit[k]['a']:.3f} ± {fit[k]['a_se']:.3f}, b = {fit[k]['b']:+.1f} ± "
+                  f"{fit[k]['b_se']:.1f}, so the bias at dt = 1e-3 is "
+                  f"{fit[k]['bias_at_default']:+.4f} ± {fit[k]['bias_at_default_se']:.4f} "
+                  f"(residual sd {fit[k]['residual_sd']:.3f}; a dt^2 term would be "
+                  f"{fit[k]['quadratic_t']:+.1f} se)" for k in OBS)]
     L += ["", "| setting | seed | <s> | se | <s>_A | se | stationary frames | wall s |",
           "|---|---|---|---|---|---|---|---|"]
     for r in data["rows"]:
@@ -149,8 +254,18 @@ def main(argv=None) -> int:
     ap.add_argument("--t-end", type=float, default=30.0)
     ap.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
     ap.add_argument("--append", action="store_true", help="keep the cells of the json")
+    ap.add_argument("--table-only", action="store_true", help="rewrite the md from the json")
+    ap.add_argument("--workers", type=int, default=1,
+                    help="cells at once, one numba thread each (default 1: one cell, all threads)")
     args = ap.parse_args(argv)
+    if args.workers < 1:
+        ap.error(f"--workers must be >= 1, got {args.workers}")
     jpath = RESULTS / "replicates.json"
+    if args.table_only:
+        data = json.loads(jpath.read_text())
+        data["summary"] = summarise(data["rows"])
+        write(data)
+        return 0
     data = {"code_version": code_version(), "domain": args.domain, "E": args.E,
             "t_end": args.t_end, "seeds": args.seeds, "rows": []}
     if args.append and jpath.exists():
@@ -162,15 +277,28 @@ def main(argv=None) -> int:
         data["seeds"] = sorted(set(old["seeds"]) | set(args.seeds))
         data["code_versions"] = sorted(set(old.get("code_versions", [old["code_version"]]))
                                        | {data["code_version"]})
-    for seed in args.seeds:
-        for lab in args.settings:
-            r = run_cell(seed, args.domain, args.E, args.t_end, SETTINGS[lab])
-            data["rows"] = [x for x in data["rows"] if (x["setting"], x["seed"]) != (lab, seed)]
-            data["rows"].append({"setting": lab, **r})
-            print(f"  {lab:17s} seed {seed}: <s> = {r['mean_size']:.3f} +- "
-                  f"{r['mean_size_se']:.3f} ({r['wall_s']:.0f} s)", file=sys.stderr, flush=True)
-            data["summary"] = summarise(data["rows"])
-            write(data)
+    jobs = [(lab, seed, args.domain, args.E, args.t_end)
+            for seed in args.seeds for lab in args.settings]
+
+    def record(lab: str, seed: int, r: dict) -> None:
+        r["threads"] = 1 if args.workers > 1 else None
+        r["concurrent_cells"] = args.workers
+        data["rows"] = [x for x in data["rows"] if (x["setting"], x["seed"]) != (lab, seed)]
+        data["rows"].append({"setting": lab, **r})
+        data["rows"].sort(key=lambda x: (x["seed"], list(SETTINGS).index(x["setting"])))
+        print(f"  {lab:17s} seed {seed}: <s> = {r['mean_size']:.3f} +- "
+              f"{r['mean_size_se']:.3f} ({r['wall_s']:.0f} s)", file=sys.stderr, flush=True)
+        data["summary"] = summarise(data["rows"])
+        write(data)
+
+    if args.workers == 1:
+        for job in jobs:
+            record(*_run_job(job))
+    else:
+        with concurrent.futures.ProcessPoolExecutor(args.workers,
+                                                    initializer=_one_thread_worker) as ex:
+            for fut in concurrent.futures.as_completed([ex.submit(_run_job, j) for j in jobs]):
+                record(*fut.result())
     return 0
 
 

@@ -94,6 +94,10 @@ SETTINGS = [
      {"rotation_guard": 0.5, "displacement_guard_over_w": 0.4, "damping": 1.0}),
     ("rkc1 dt=0.001 guards 0.5/0.4 damping 0.5", "rkc1", {"dt": 1e-3},
      {"rotation_guard": 0.5, "displacement_guard_over_w": 0.4, "damping": 0.5}),
+    # the default's guards and damping at twice the step: whole D = 40 cells showed no
+    # dependence of <s> on dt up to 4e-3 (replicates.py), so is 2e-3 accurate here, and cheaper?
+    ("rkc1 dt=0.002 guards 0.5/0.4 damping 1", "rkc1", {"dt": 2e-3},
+     {"rotation_guard": 0.5, "displacement_guard_over_w": 0.4, "damping": 1.0}),
     ("rkc1 dt=0.0003", "rkc1", {"dt": 3e-4}, GUARDS_FIT),
 ]
 #: the setting the package defaults reproduce (schema dt, integrators.py guards; tested)
@@ -431,6 +435,23 @@ def write_outputs(data: dict) -> None:
         for r in data.get("ratios", []):
             L.append(f"| {r['setting']} | {r['median']:.1f}x | {r['of_best']:.1f}x | "
                      + ", ".join(f"{v:.1f}" for v in r["per_round"]) + " |")
+        hist = data.get("cost_history", [])
+        if hist:
+            runs = [*hist, _cost_run_summary(data)]
+            L += ["", "Every cost run so far (median of per-round ratios, min / min in "
+                  "brackets; same protocol, each run its own ratios; the spread between runs "
+                  "is this machine's noise):", "",
+                  "| setting | " + " | ".join(f"run {k + 1} ({r['code_version']}, load "
+                                              f"{r['load']:.1f})" for k, r in enumerate(runs))
+                  + " |", "|---|" + "---|" * len(runs)]
+            labels = list(dict.fromkeys(x["setting"] for r in runs for x in r["ratios"]))
+            for lab in labels:
+                cells = []
+                for r in runs:
+                    x = next((x for x in r["ratios"] if x["setting"] == lab), None)
+                    cells.append("-" if x is None else
+                                 f"{x['median']:.1f}x ({x['of_best']:.1f}x)")
+                L.append(f"| {lab} | " + " | ".join(cells) + " |")
     if data.get("trajectory"):
         L += ["", f"Short-horizon trajectory error after {data['horizon']} time units, "
               f"|r - r_ref| / w over agents that did not divide, reference {TRAJ_REF[0]}:", "",
@@ -475,6 +496,13 @@ def write_outputs(data: dict) -> None:
     with atomic_path(out) as tmp:
         tmp.write_text("\n".join(L) + "\n")
     print("\n".join(L))
+
+
+def _cost_run_summary(data: dict) -> dict:
+    """The ratios of the cost run stored in ``data`` (kept when a new cost run replaces it)."""
+    return {"code_version": data.get("cost_code_version", data["code_version"]),
+            "load": data["cost"][0]["load"] if data.get("cost") else float("nan"),
+            "ratios": data["ratios"]}
 
 
 def main(argv=None) -> int:
@@ -529,6 +557,8 @@ def main(argv=None) -> int:
         cost_rows, euler, ratios = interleaved_cost(1.0, 150.0, args.E, seed, scene, chosen,
                                                     args.cost_rounds, args.cost_span,
                                                     args.euler_span)
+        if data.get("ratios"):  # the machine is noisy: keep every earlier run's ratios
+            data.setdefault("cost_history", []).append(_cost_run_summary(data))
         data["cost"], data["euler"], data["ratios"] = cost_rows, [euler], ratios
         data["cost_code_version"] = code_version()
         jpath.write_text(json.dumps(data, indent=1))
