@@ -61,6 +61,8 @@ SETTINGS = {"default": ({}, {}),
             "dt=8e-3": ({"dt": 8e-3}, {})}
 REFERENCE = "reference dt=1e-4"
 OBS = ("mean_size", "aw_mean_size")
+#: snapshot interval of the cells (time units), as the workflow
+SNAPSHOT_EVERY = 0.5
 #: replicates pooled per paper cell (config/paper.yaml)
 PAPER_REPLICATES = 3
 #: the default's integrator at several steps: a first-order method's bias is b dt + O(dt^2),
@@ -90,13 +92,64 @@ def run_cell(seed: int, domain: float, E: float, t_end: float, setting: tuple) -
     with tempfile.TemporaryDirectory() as tmp:
         traj = Path(tmp) / "traj.nc"
         with rkc1_attributes(overrides):
-            simulate(p, t_end, snapshot_every=0.5, out=traj)
+            simulate(p, t_end, snapshot_every=SNAPSHOT_EVERY, out=traj)
         st = analyse_trajectory(traj).load()
     out = {"seed": seed, "wall_s": time.perf_counter() - w0,
            "n_stationary": int(st["stationary"].sum())}
     for k in OBS:
         out[k] = float(st[k])
         out[f"{k}_se"] = float(st[f"{k}_se"])
+    m = st["stationary"].values.astype(bool)
+    # the stationary frame series, for block_study (bootstrap block lengths after the fact)
+    out["frames"] = {"n_clusters": st["n_clusters"].values[m].tolist(),
+                     "sum_s": st["sum_s"].values[m].tolist(),
+                     "sum_s2": st["sum_s2"].values[m].tolist(),
+                     "block_auto": int(st.attrs["bootstrap_block"])}
+    return out
+
+
+#: block lengths (frames of SNAPSHOT_EVERY) of block_study
+STUDY_BLOCKS = (1, 2, 4, 6, 8, 11, 15)
+
+
+def block_study(rows: list[dict], blocks=STUDY_BLOCKS, n_boot: int = 1000) -> dict:
+    """How long must the bootstrap's blocks be for one cell's se to match the scatter
+    between seeds? For every cell with a kept frame series and every block length, the
+    moving-block bootstrap se of <s> = sum s / sum n and <s>_A = sum s^2 / sum s over the
+    stationary frames (stats.block_bootstrap_indices, fixed seed); per block, the ratio
+    pooled between-seed sd / sqrt(pooled mean se^2), pooled over the settings as
+    :func:`pooled_scatter`. (A moving-block bootstrap with long blocks underestimates the
+    variance by ~(1 - block / n) on its own; n ~ 44 frames here.)"""
+    from microdomains.stats import block_bootstrap_indices
+
+    rs = [r for r in rows if "frames" in r]
+    labs = [lab for lab in SETTINGS if sum(r["setting"] == lab for r in rs) >= 2]
+    if not labs:
+        return {}
+    out = {"settings": labs, "n_cells": sum(r["setting"] in labs for r in rs),
+           "block_auto": sorted({r["frames"]["block_auto"] for r in rs}), "blocks": []}
+    rng = np.random.default_rng(20261215)
+    se = {}  # (row index, block) -> (se <s>, se <s>_A)
+    for i, r in enumerate(rs):
+        f = {k: np.asarray(v) for k, v in r["frames"].items() if k != "block_auto"}
+        for b in blocks:
+            idx = block_bootstrap_indices(len(f["n_clusters"]), b, n_boot, rng)
+            s1 = f["sum_s"][idx].sum(1)
+            se[i, b] = (float(np.std(s1 / f["n_clusters"][idx].sum(1), ddof=1)),
+                        float(np.std(f["sum_s2"][idx].sum(1) / s1, ddof=1)))
+    for b in blocks:
+        row = {"block": b}
+        for o, k in enumerate(OBS):
+            ss = boot = 0.0
+            dof = 0
+            for lab in labs:
+                ii = [i for i, r in enumerate(rs) if r["setting"] == lab]
+                v = np.array([rs[i][k] for i in ii])
+                ss += float(((v - v.mean()) ** 2).sum())
+                boot += float(np.mean([se[i, b][o] ** 2 for i in ii])) * (len(v) - 1)
+                dof += len(v) - 1
+            row[k] = math.sqrt(ss / boot)
+        out["blocks"].append(row)
     return out
 
 
@@ -137,6 +190,7 @@ def summarise(rows: list[dict]) -> dict:
                         / math.sqrt(len(seeds)))} for k in OBS}}
     out["pooled"] = pooled_scatter(rows)
     out["dt_fit"] = dt_fit(rows)
+    out["block_study"] = block_study(rows)
     return out
 
 
@@ -223,6 +277,17 @@ def write(data: dict) -> None:
             f"({pool[k]['dof']} degrees of freedom), so a paper cell of {PAPER_REPLICATES} "
             f"replicates has se_cell = {pool[k]['se_cell']:.3f} and se_cell / 5 = "
             f"{pool[k]['se_cell'] / 5:.4f}" for k in OBS)]
+    bs = s.get("block_study", {})
+    if bs:
+        L += ["", f"Bootstrap block length against the scatter between seeds ({bs['n_cells']} "
+              f"cells with a kept frame series, settings {', '.join(bs['settings'])}; the "
+              f"analysis's automatic block was {bs['block_auto']} frames): ratio = pooled "
+              "between-seed sd / pooled bootstrap se (1 = the bootstrap is right).", "",
+              "| block (frames) | block (time units) | ratio <s> | ratio <s>_A |",
+              "|---|---|---|---|"]
+        for r in bs["blocks"]:
+            L.append(f"| {r['block']} | {SNAPSHOT_EVERY * r['block']:g} | {r['mean_size']:.2f} | "
+                     f"{r['aw_mean_size']:.2f} |")
     fit = s.get("dt_fit", {})
     if fit:
         L += ["", f"Fit y = a + b dt over the {fit['n_cells']} cells at dt = "

@@ -210,6 +210,31 @@ def test_aggregate_builds_grid_with_cell_dims_and_pools_replicates(stats_files):
     assert "frame" not in g.dims
 
 
+def test_between_replicate_se_is_the_sample_sd_over_sqrt_n_and_nan_for_one_replicate(
+        stats_files):
+    g = aggregate(stats_files)
+    a = [open_stats(p) for p in stats_files]
+    for name in ("mean_size", "aw_mean_size", "tail_weight"):
+        v = np.array([float(a[0][name]), float(a[1][name])])  # the two replicates of a_d = 4
+        assert name == "tail_weight" or np.all(np.isfinite(v))  # the means always have values
+        got = float(g[f"{name}_between_se"].sel(P=1.0, a_d=4.0, domain=20.0))
+        if np.all(np.isfinite(v)):
+            assert got == pytest.approx(np.std(v, ddof=1) / np.sqrt(2), rel=1e-12) and got > 0
+        else:  # a replicate without a value (e.g. no tail data): no scatter to measure
+            assert np.isnan(got)
+        assert np.isnan(float(g[f"{name}_between_se"].sel(P=1.0, a_d=5.0, domain=20.0)))
+
+
+def test_between_replicate_se_counts_only_replicates_with_a_value(stats_files, tmp_path):
+    b = open_stats(stats_files[1]).load()
+    b["aw_mean_size"] = b["aw_mean_size"] * np.nan
+    write_stats(b, tmp_path / "b.nc")
+    g = aggregate([stats_files[0], tmp_path / "b.nc", stats_files[2]]).sel(
+        P=1.0, a_d=4.0, domain=20.0)
+    assert np.isnan(float(g["aw_mean_size_between_se"]))  # one value left: no scatter
+    assert float(g["mean_size_between_se"]) > 0
+
+
 def test_aggregate_rejects_duplicates_and_mixed_settings(stats_files, tmp_path):
     with pytest.raises(ValueError, match="same cell"):
         aggregate([stats_files[0], stats_files[0]])

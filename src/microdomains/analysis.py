@@ -52,7 +52,11 @@ Grid (``format = "microdomains-grid"``): every non-frame variable of the stats f
 leading dims ``(P, a_d, domain, replicate)`` (NaN where a cell is missing; ``present`` says
 which exist), built by ``concat`` along a stacked cell index + ``unstack``; plus replicate-
 pooled ``counts_pooled``, ``pdf_pooled``, ``mean_size_pooled``, ``aw_mean_size_pooled``,
-``tail_weight_pooled``(+``_flag``, ``_se``) and the Eq. 1 fit of the pooled counts
+``tail_weight_pooled``(+``_flag``, ``_se``), the same three observables' standard errors
+from the scatter between replicates (``mean_size_between_se``, ``aw_mean_size_between_se``,
+``tail_weight_between_se``: sd / sqrt(n) over the n replicates with a value, NaN below two;
+the bootstrap ``_se`` of one cell was measured 1.36-1.42x below the scatter between seeds at
+D = 40, ``benchmarks/results/replicates.md``) and the Eq. 1 fit of the pooled counts
 (``fit_pooled_value``/``_se`` (P, a_d, domain, param), ``fit_pooled_flag`` ...). Frame-resolved
 variables stay in the per-cell files (their time axes differ between cells).
 """
@@ -756,6 +760,17 @@ def _add_pooled(grid, edges):
         se = grid[name]
         return np.sqrt((se**2).sum("replicate", min_count=1)) / n_rep.where(n_rep > 0)
 
+    def between_se(name):
+        # sd of the replicates' values / sqrt(n): independent of the bootstrap (which
+        # underestimates a replicate's error, benchmarks/results/replicates.md); NaN below two
+        # replicates (the explicit branch: no spread to measure); n counts the replicates
+        # that have a value (a tail weight can be NaN in one of them)
+        n = grid[name].count("replicate")
+        v = grid[name].where(n >= 2)
+        mean = v.sum("replicate", min_count=1) / n.where(n >= 2)
+        ss = ((v - mean) ** 2).sum("replicate", min_count=1)
+        return np.sqrt(ss / (n - 1).where(n >= 2)) / np.sqrt(n.where(n >= 2))
+
     grid["n_replicates"] = n_rep.astype(np.int32)
     grid["n_replicates"].attrs = {"long_name": "replicates present"}
     grid["counts_pooled"] = counts.astype(np.int64)
@@ -774,6 +789,10 @@ def _add_pooled(grid, edges):
     grid["tail_weight_pooled"] = (dims, tw, {"long_name": "tail weight of pdf_pooled", **size_u})
     grid["tail_weight_pooled_flag"] = (dims, twf, _tail_flag_attrs())
     grid["tail_weight_pooled_se"] = pooled_se("tail_weight_se").assign_attrs(**size_u)
+    for name in ("mean_size", "aw_mean_size", "tail_weight"):
+        grid[f"{name}_between_se"] = between_se(name).assign_attrs(
+            long_name=f"s.e. of {name} from the scatter between replicates "
+                      "(sd / sqrt(n) over replicates with a value; NaN below 2)", **size_u)
     grid["fit_pooled_value"] = ((*dims, "param"), fit_v, {"long_name": "Eq. 1 parameters"})
     grid["fit_pooled_se"] = ((*dims, "param"), fit_se, {"long_name": "standard errors"})
     grid["fit_pooled_flag"] = (dims, fit_flag, _fit_flag_attrs())
