@@ -140,15 +140,11 @@ def block_study(rows: list[dict], blocks=STUDY_BLOCKS, n_boot: int = 1000) -> di
     for b in blocks:
         row = {"block": b}
         for o, k in enumerate(OBS):
-            ss = boot = 0.0
-            dof = 0
+            groups = []
             for lab in labs:
                 ii = [i for i, r in enumerate(rs) if r["setting"] == lab]
-                v = np.array([rs[i][k] for i in ii])
-                ss += float(((v - v.mean()) ** 2).sum())
-                boot += float(np.mean([se[i, b][o] ** 2 for i in ii])) * (len(v) - 1)
-                dof += len(v) - 1
-            row[k] = math.sqrt(ss / boot)
+                groups.append(([rs[i][k] for i in ii], [se[i, b][o] for i in ii]))
+            row[k] = _pool(groups)["ratio"]
         out["blocks"].append(row)
     return out
 
@@ -203,18 +199,23 @@ def pooled_scatter(rows: list[dict]) -> dict:
         return {}
     out = {"settings": labs}
     for k in OBS:
-        ss = boot = 0.0
-        dof = 0
-        for lab in labs:
-            v = np.array([r[k] for r in rows if r["setting"] == lab])
-            se = np.array([r[f"{k}_se"] for r in rows if r["setting"] == lab])
-            ss += float(((v - v.mean()) ** 2).sum())
-            boot += float((se**2).mean()) * (len(v) - 1)
-            dof += len(v) - 1
-        sd = math.sqrt(ss / dof)
-        out[k] = {"dof": dof, "sd": sd, "ratio": math.sqrt(ss / boot),
-                  "se_cell": sd / math.sqrt(PAPER_REPLICATES)}
+        p = _pool([([r[k] for r in rows if r["setting"] == lab],
+                    [r[f"{k}_se"] for r in rows if r["setting"] == lab]) for lab in labs])
+        out[k] = {**p, "se_cell": p["sd"] / math.sqrt(PAPER_REPLICATES)}
     return out
+
+
+def _pool(groups: list[tuple[list, list]]) -> dict:
+    """Pooled scatter of (values, bootstrap se) groups, each about its own mean: sd =
+    sqrt(sum (y - mean_group)^2 / dof), ratio = sqrt(sum (y - mean)^2 / sum (n - 1) <se^2>)."""
+    ss = boot = 0.0
+    dof = 0
+    for values, ses in groups:
+        v, se = np.asarray(values, float), np.asarray(ses, float)
+        ss += float(((v - v.mean()) ** 2).sum())
+        boot += float((se**2).mean()) * (len(v) - 1)
+        dof += len(v) - 1
+    return {"dof": dof, "sd": math.sqrt(ss / dof), "ratio": math.sqrt(ss / boot)}
 
 
 def dt_fit(rows: list[dict]) -> dict:

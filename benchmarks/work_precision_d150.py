@@ -95,7 +95,8 @@ SETTINGS = [
     ("rkc1 dt=0.001 guards 0.5/0.4 damping 0.5", "rkc1", {"dt": 1e-3},
      {"rotation_guard": 0.5, "displacement_guard_over_w": 0.4, "damping": 0.5}),
     # the default's guards and damping at twice the step: whole D = 40 cells showed no
-    # dependence of <s> on dt up to 4e-3 (replicates.py), so is 2e-3 accurate here, and cheaper?
+    # dependence of <s> on dt up to 8e-3 (replicates.py). Here it is biased (<s> -0.024 +-
+    # 0.008) and barely cheaper (1.13x): measured and rejected
     ("rkc1 dt=0.002 guards 0.5/0.4 damping 1", "rkc1", {"dt": 2e-3},
      {"rotation_guard": 0.5, "displacement_guard_over_w": 0.4, "damping": 1.0}),
     ("rkc1 dt=0.0003", "rkc1", {"dt": 3e-4}, GUARDS_FIT),
