@@ -49,6 +49,7 @@ from microdomains.analysis import analyse_trajectory
 from microdomains.provenance import atomic_path, code_version
 from microdomains.sim import Params, simulate
 from microdomains.sim.integrators import RKC1
+from microdomains.stats import se_inflation
 
 RESULTS = Path(__file__).resolve().parent / "results"
 #: label -> (Params overrides, rkc1 class attributes for the run); ({}, {}) = the default.
@@ -199,9 +200,19 @@ def pooled_scatter(rows: list[dict]) -> dict:
         return {}
     out = {"settings": labs}
     for k in OBS:
-        p = _pool([([r[k] for r in rows if r["setting"] == lab],
-                    [r[f"{k}_se"] for r in rows if r["setting"] == lab]) for lab in labs])
-        out[k] = {**p, "se_cell": p["sd"] / math.sqrt(PAPER_REPLICATES)}
+        groups = [([r[k] for r in rows if r["setting"] == lab],
+                   [r[f"{k}_se"] for r in rows if r["setting"] == lab]) for lab in labs]
+        p = _pool(groups)
+        # the estimator the grid applies to its pooled errors (scale-free mean of the
+        # settings' ratios), on the same cells: a check that the workflow sees this factor
+        n = max(len(v) for v, _ in groups)
+        vals = np.full((len(groups), n), np.nan)
+        ses = np.full((len(groups), n), np.nan)
+        for g, (v, se) in enumerate(groups):
+            vals[g, :len(v)], ses[g, :len(se)] = v, se
+        grid = se_inflation(vals, ses)
+        out[k] = {**p, "se_cell": p["sd"] / math.sqrt(PAPER_REPLICATES),
+                  "grid_factor": grid.factor, "grid_factor_se": grid.factor_se}
     return out
 
 
@@ -278,6 +289,12 @@ def write(data: dict) -> None:
             f"({pool[k]['dof']} degrees of freedom), so a paper cell of {PAPER_REPLICATES} "
             f"replicates has se_cell = {pool[k]['se_cell']:.3f} and se_cell / 5 = "
             f"{pool[k]['se_cell'] / 5:.4f}" for k in OBS)]
+        if "grid_factor" in pool[OBS[0]]:
+            L += ["", "The estimator the workflow's grid applies to its pooled errors "
+                  "(microdomains.stats.se_inflation, a scale-free mean of the settings' "
+                  "variance ratios) on these cells: " + "; ".join(
+                      f"{k} {pool[k]['grid_factor']:.2f} ± {pool[k]['grid_factor_se']:.2f}"
+                      for k in OBS)]
     bs = s.get("block_study", {})
     if bs:
         L += ["", f"Bootstrap block length against the scatter between seeds ({bs['n_cells']} "

@@ -324,3 +324,31 @@ def test_track_domain_follows_a_stack_that_divides_and_splits(tmp_path):
     assert last.purity.tolist() == [1.0, 1.0]  # the stranger is in neither
     assert tr.masks[2].tolist() == [True] * 6 + [False]
     assert len(tr.labels) == 3
+
+
+def test_pooled_se_is_the_bootstrap_times_the_inflation_measured_between_replicates(
+        stats_files, monkeypatch):
+    a = [open_stats(p) for p in stats_files]
+    cell = {"P": 1.0, "a_d": 4.0, "domain": 20.0}
+    g = aggregate(stats_files)  # one cell with two replicates: too few dof, nothing applied
+    for name in ("mean_size", "aw_mean_size", "tail_weight", "pdf"):
+        o = {"observable": name}
+        assert int(g.se_inflation_dof.sel(**o)) < st.SE_INFLATION_MIN_DOF
+        assert float(g.se_inflation_applied.sel(**o)) == 1.0
+        np.testing.assert_array_equal(g[f"{name}_pooled_se"], g[f"{name}_pooled_se_bootstrap"])
+    monkeypatch.setattr("microdomains.stats.SE_INFLATION_MIN_DOF", 1)
+    g = aggregate(stats_files)
+    v = np.array([float(a[0].mean_size), float(a[1].mean_size)])
+    se = np.array([float(a[0].mean_size_se), float(a[1].mean_size_se)])
+    factor = math.sqrt(np.var(v, ddof=1) / np.mean(se**2))  # one group: its own ratio
+    o = {"observable": "mean_size"}
+    assert float(g.se_inflation_factor.sel(**o)) == pytest.approx(factor, rel=1e-12)
+    boot = math.sqrt(np.sum(se**2)) / 2
+    assert float(g.mean_size_pooled_se_bootstrap.sel(**cell)) == pytest.approx(boot, rel=1e-12)
+    assert float(g.mean_size_pooled_se.sel(**cell)) == pytest.approx(
+        max(factor, 1.0) * boot, rel=1e-12)
+    p = g.pdf_pooled_se.sel(**cell).values
+    pb = g.pdf_pooled_se_bootstrap.sel(**cell).values
+    ok = np.isfinite(pb)
+    np.testing.assert_allclose(p[ok], float(g.se_inflation_applied.sel(observable="pdf"))
+                               * pb[ok], rtol=1e-12)

@@ -237,3 +237,68 @@ def test_eq1_bin_average_equals_quadrature(g2):
     want = [integrate.quad(lambda s: st.eq1_pdf(s, 0.3, 5.0, 2.0, g2), a, b, epsrel=1e-12)[0]
             / (b - a) for a, b in zip(lo, hi, strict=True)]
     np.testing.assert_allclose(got, want, rtol=1e-9)
+
+
+# --------------------------------------------------------------------------------------------
+# se_inflation: the bootstrap against the scatter between replicates
+# --------------------------------------------------------------------------------------------
+def _replicates(rng, n_groups, n_rep, true_over_stated):
+    """Groups of replicate values with stated errors on very different scales and a true
+    scatter true_over_stated x the stated error."""
+    scale = 10.0 ** rng.uniform(-2, 3, n_groups)
+    stated = scale[:, None] * rng.uniform(0.8, 1.25, (n_groups, n_rep))
+    values = 5.0 * scale[:, None] + true_over_stated * scale[:, None] * rng.standard_normal(
+        (n_groups, n_rep))
+    return values, stated
+
+
+def test_se_inflation_matches_a_loop_over_groups():
+    rng = np.random.default_rng(3)
+    v, e = _replicates(rng, 40, 4, 1.5)
+    v[rng.random(v.shape) < 0.2] = np.nan
+    e[0, :] = np.nan  # a group without errors
+    e[1, 1:] = 0.0  # one usable replicate left: not a group
+    num = dof = groups = 0
+    for vr, er in zip(v, e, strict=True):
+        keep = [(a, b) for a, b in zip(vr, er, strict=True)
+                if math.isfinite(a) and math.isfinite(b) and b > 0]
+        if len(keep) < 2:
+            continue
+        vals = [a for a, _ in keep]
+        mean = sum(vals) / len(vals)
+        s2 = sum((a - mean) ** 2 for a in vals) / (len(vals) - 1)
+        ms = sum(b * b for _, b in keep) / len(keep)
+        num += (len(keep) - 1) * s2 / ms
+        dof += len(keep) - 1
+        groups += 1
+    got = st.se_inflation(v, e)
+    assert got.dof == dof and got.n_groups == groups
+    assert got.factor == pytest.approx(math.sqrt(num / dof), rel=1e-12)
+    assert got.applied == got.factor and got.factor_se == pytest.approx(
+        got.factor / math.sqrt(2 * dof))
+
+
+@pytest.mark.parametrize("true_over_stated", [1.0, 1.4, 2.0])
+def test_se_inflation_recovers_the_true_factor_of_synthetic_replicates(true_over_stated):
+    rng = np.random.default_rng(int(10 * true_over_stated))
+    v, e = _replicates(rng, 600, 3, true_over_stated)
+    got = st.se_inflation(v, e)
+    # the stated errors vary by +-25 % within a group: <se^2> is their mean square
+    want = true_over_stated / math.sqrt(np.mean(np.random.default_rng(0).uniform(
+        0.8, 1.25, 10**6) ** 2))
+    assert abs(got.factor - want) < 3.0 * got.factor_se, (got, want)
+    assert got.dof == 1200 and got.applied == max(got.factor, 1.0)
+
+
+def test_se_inflation_never_shrinks_and_needs_enough_dof():
+    rng = np.random.default_rng(5)
+    v, e = _replicates(rng, 300, 3, 0.3)  # stated errors 3x too large
+    got = st.se_inflation(v, e)
+    assert got.factor < 0.5 and got.applied == 1.0
+    few = st.se_inflation(*_replicates(rng, 5, 3, 2.0))  # 10 dof < SE_INFLATION_MIN_DOF
+    assert few.dof == 10 and math.isfinite(few.factor) and few.applied == 1.0
+    assert st.se_inflation(*_replicates(rng, 5, 3, 2.0), min_dof=10).applied > 1.0
+    none = st.se_inflation(np.ones((3, 1)), np.ones((3, 1)))  # one replicate per cell
+    assert math.isnan(none.factor) and none.dof == 0 and none.applied == 1.0
+    with pytest.raises(ValueError, match="one \\(groups, replicates\\) shape"):
+        st.se_inflation(np.ones((3, 2)), np.ones((3, 3)))

@@ -51,14 +51,24 @@ Tolerance-sweep file (``format = "microdomains-tolerance-sweep"``): dims ``toler
 Grid (``format = "microdomains-grid"``): every non-frame variable of the stats files with the
 leading dims ``(P, a_d, domain, replicate)`` (NaN where a cell is missing; ``present`` says
 which exist), built by ``concat`` along a stacked cell index + ``unstack``; plus replicate-
-pooled ``counts_pooled``, ``pdf_pooled``, ``mean_size_pooled``, ``aw_mean_size_pooled``,
-``tail_weight_pooled``(+``_flag``, ``_se``), the same three observables' standard errors
-from the scatter between replicates (``mean_size_between_se``, ``aw_mean_size_between_se``,
-``tail_weight_between_se``: sd / sqrt(n) over the n replicates with a value, NaN below two;
-the bootstrap ``_se`` of one cell was measured 1.36-1.42x below the scatter between seeds at
-D = 40, ``benchmarks/results/replicates.md``) and the Eq. 1 fit of the pooled counts
+pooled ``counts_pooled``, ``pdf_pooled`` (+``_se``), ``mean_size_pooled``,
+``aw_mean_size_pooled``, ``tail_weight_pooled`` (+``_flag``), their standard errors
+``*_pooled_se`` (below), the same three observables' standard errors from the scatter between
+replicates alone (``mean_size_between_se``, ``aw_mean_size_between_se``,
+``tail_weight_between_se``: sd / sqrt(n) over the n replicates with a value, NaN below two)
+and the Eq. 1 fit of the pooled counts
 (``fit_pooled_value``/``_se`` (P, a_d, domain, param), ``fit_pooled_flag`` ...). Frame-resolved
 variables stay in the per-cell files (their time axes differ between cells).
+
+Pooled standard errors: ``*_pooled_se_bootstrap`` = sqrt(sum_r se_r^2) / n_rep from the
+replicates' block bootstraps; ``*_pooled_se`` = that x ``se_inflation_applied`` of the
+observable (dim ``observable``: mean_size, aw_mean_size, tail_weight, pdf), the factor by which
+the scatter between replicates exceeds the bootstrap, measured over all cells of the grid
+(:func:`microdomains.stats.se_inflation`; for p(s) over all cells and bins; never below 1, and
+1 when the grid has fewer than ``SE_INFLATION_MIN_DOF`` replicate degrees of freedom). The
+bootstrap of one replicate was measured 1.36-1.42x below the scatter between seeds at D = 40
+(``benchmarks/results/replicates.md``): it misses the seed-level offset of the colony's slow
+memory. ``se_inflation_factor`` (+``_se``, ``_dof``, ``_groups``) keep the measurement.
 """
 
 from __future__ import annotations
@@ -716,7 +726,9 @@ def aggregate(paths: Iterable[str | os.PathLike], *, quiet: bool = True):
                   "title": "microdomain statistics over the parameter grid",
                   **{k: v for k, v in ref[1].items() if k != "format_version"},
                   "n_cells": len(parts), "fit_rule": FIT_RULE,
-                  "pooled_se_rule": "replicate-pooled s.e. = sqrt(sum se_r^2) / n_rep",
+                  "pooled_se_rule": "replicate-pooled s.e. = sqrt(sum se_r^2) / n_rep x "
+                                    "se_inflation_applied (scatter between replicates / "
+                                    "bootstrap over the grid, >= 1)",
                   "code_version": code_version()}
     return grid
 
@@ -771,6 +783,28 @@ def _add_pooled(grid, edges):
         ss = ((v - mean) ** 2).sum("replicate", min_count=1)
         return np.sqrt(ss / (n - 1).where(n >= 2)) / np.sqrt(n.where(n >= 2))
 
+    def inflation(name):
+        # (cells x ..., replicate) views of the replicate values and their bootstrap se
+        v = grid[name].transpose(..., "replicate")
+        e = grid[f"{name}_se"].transpose(..., "replicate")
+        n_r = v.sizes["replicate"]
+        return st.se_inflation(v.values.reshape(-1, n_r), e.values.reshape(-1, n_r))
+
+    observables = ("mean_size", "aw_mean_size", "tail_weight", "pdf")
+    infl = {name: inflation(name) for name in observables}
+    grid.coords["observable"] = list(observables)
+    for field, long_name in (
+            ("factor", "scatter between replicates / their bootstrap s.e. (whole grid)"),
+            ("factor_se", "standard error of se_inflation_factor (chi-square)"),
+            ("dof", "replicate degrees of freedom behind se_inflation_factor"),
+            ("groups", "cells (x bins for pdf) behind se_inflation_factor"),
+            ("applied", "factor applied to the bootstrap in *_pooled_se (>= 1; 1 below "
+                        f"{st.SE_INFLATION_MIN_DOF} dof)")):
+        key = "n_groups" if field == "groups" else field
+        vals = [getattr(infl[o], key) for o in observables]
+        grid[f"se_inflation_{field}"] = ("observable", np.array(
+            vals, np.int32 if field in ("dof", "groups") else np.float64),
+            {"long_name": long_name})
     grid["n_replicates"] = n_rep.astype(np.int32)
     grid["n_replicates"].attrs = {"long_name": "replicates present"}
     grid["counts_pooled"] = counts.astype(np.int64)
@@ -782,13 +816,19 @@ def _add_pooled(grid, edges):
                                "units": "1/newborn_area"})
     grid["mean_size_pooled"] = (s1 / nc.where(nc > 0)).assign_attrs(
         long_name="replicate-pooled mean size", **size_u)
-    grid["mean_size_pooled_se"] = pooled_se("mean_size_se").assign_attrs(**size_u)
+    for name in ("mean_size", "aw_mean_size", "tail_weight", "pdf"):
+        u = {"units": "1/newborn_area"} if name == "pdf" else size_u
+        boot = pooled_se(f"{name}_se")
+        f = infl[name].applied
+        grid[f"{name}_pooled_se_bootstrap"] = boot.assign_attrs(
+            long_name=f"replicate-pooled bootstrap s.e. of {name}_pooled", **u)
+        grid[f"{name}_pooled_se"] = (boot * f).assign_attrs(
+            long_name=f"s.e. of {name}_pooled: the bootstrap x se_inflation_applied "
+                      f"({f:.3g})", **u)
     grid["aw_mean_size_pooled"] = (s2 / s1.where(s1 > 0)).assign_attrs(
         long_name="replicate-pooled area-weighted mean size", **size_u)
-    grid["aw_mean_size_pooled_se"] = pooled_se("aw_mean_size_se").assign_attrs(**size_u)
     grid["tail_weight_pooled"] = (dims, tw, {"long_name": "tail weight of pdf_pooled", **size_u})
     grid["tail_weight_pooled_flag"] = (dims, twf, _tail_flag_attrs())
-    grid["tail_weight_pooled_se"] = pooled_se("tail_weight_se").assign_attrs(**size_u)
     for name in ("mean_size", "aw_mean_size", "tail_weight"):
         grid[f"{name}_between_se"] = between_se(name).assign_attrs(
             long_name=f"s.e. of {name} from the scatter between replicates "

@@ -25,7 +25,10 @@ definitions (``shared/MODEL.md``, *Size statistics*; paper, Results):
   log-parametrised (hence positive) parameters; the model is integrated exactly over each bin,
   so there is no binning bias. See :func:`fit_eq1`.
 - **Uncertainty** by a moving-block bootstrap over frames (neighbouring snapshots are
-  correlated); see :func:`block_bootstrap` and :func:`auto_block_length`.
+  correlated); see :func:`block_bootstrap` and :func:`auto_block_length`. The bootstrap of one
+  replicate misses the seed-to-seed offset of a colony's slow memory (measured 1.36-1.42x too
+  small at D = 40, ``benchmarks/results/replicates.md``); :func:`se_inflation` measures the
+  factor from the scatter between replicates.
 """
 
 from __future__ import annotations
@@ -347,6 +350,65 @@ def block_bootstrap(counts_by_frame: np.ndarray, n_by_frame: np.ndarray, sum_s_b
     pdf_se = _column_std(pdf_b)
     return BootstrapResult(block, int(n_boot), m_se, m_ci, a_se, a_ci, t_se, t_ci,
                            float(np.mean(np.isfinite(tw_b))), pdf_se)
+
+
+#: replicate degrees of freedom (sum over groups of n - 1) below which
+#: :func:`se_inflation` measures no factor (relative error of the factor ~ 1 / sqrt(2 dof):
+#: 16 % at 20)
+SE_INFLATION_MIN_DOF = 20
+
+
+@dataclass
+class SeInflation:
+    """Calibration of a standard error against the scatter between replicates.
+
+    ``factor`` = sqrt of the dof-weighted mean over groups of s^2 / <se^2> (the sample
+    variance of a group's replicate values over the mean square of their stated standard
+    errors); ``factor_se`` ~ factor / sqrt(2 dof) (chi-square); ``dof`` = sum of (n - 1) over
+    the groups used; ``applied`` = max(factor, 1) when dof >= min_dof, else 1 (too few
+    replicates to measure: the stated errors are kept, never shrunk)."""
+
+    factor: float
+    factor_se: float
+    dof: int
+    n_groups: int
+    applied: float
+
+
+def se_inflation(values: np.ndarray, se: np.ndarray, min_dof: int | None = None
+                 ) -> SeInflation:
+    """How much larger the scatter between replicates is than their stated standard errors.
+
+    ``values``, ``se`` : (groups, replicates) arrays, NaN where a replicate has no value.
+    A group (a grid cell, or a cell and a p(s) bin) counts with the replicates that have a
+    finite value and a finite se > 0, when there are at least two. Each group's ratio
+    s^2 / <se^2> is scale-free (cells with large values do not dominate); under the
+    hypothesis "the true error is factor x the stated one in every group" the ratio is
+    factor^2 chi^2_(n-1) / (n - 1), so the dof-weighted mean estimates factor^2 without bias.
+    No usable group: factor NaN, applied 1. ``min_dof`` defaults to
+    :data:`SE_INFLATION_MIN_DOF` (read at call time).
+    """
+    min_dof = SE_INFLATION_MIN_DOF if min_dof is None else int(min_dof)
+    v = np.asarray(values, dtype=np.float64)
+    e = np.asarray(se, dtype=np.float64)
+    if v.shape != e.shape or v.ndim != 2:
+        raise ValueError(f"se_inflation needs values and se of one (groups, replicates) shape, "
+                         f"got {v.shape} and {e.shape}")
+    ok = np.isfinite(v) & np.isfinite(e) & (e > 0)
+    n = ok.sum(1)
+    use = n >= 2
+    if not use.any():
+        return SeInflation(math.nan, math.nan, 0, 0, 1.0)
+    v, e, ok, n = v[use], e[use], ok[use], n[use]
+    z = np.where(ok, v, 0.0)
+    mean = z.sum(1) / n
+    s2 = (np.where(ok, v - mean[:, None], 0.0) ** 2).sum(1) / (n - 1)
+    se2 = np.where(ok, e, 0.0) ** 2
+    ratio = s2 / (se2.sum(1) / n)
+    dof = int((n - 1).sum())
+    factor = math.sqrt(float(((n - 1) * ratio).sum()) / dof)
+    applied = max(factor, 1.0) if dof >= min_dof else 1.0
+    return SeInflation(factor, factor / math.sqrt(2.0 * dof), dof, int(use.sum()), applied)
 
 
 # --------------------------------------------------------------------------------------------

@@ -19,24 +19,20 @@ def edges_of(ds) -> np.ndarray:
 def pooled_curve(grid, P: float, a_d: float, domain: float):
     """Replicate-pooled p(s) of one cell of the grid: (s, p, se), non-empty bins only.
 
-    ``se`` is the replicate-pooled bootstrap standard error sqrt(sum se_r^2) / n_rep (NaN when
-    the grid has no ``pdf_se``).
+    ``se`` is the grid's ``pdf_pooled_se`` (the replicate-pooled bootstrap s.e. times the
+    grid's measured inflation, :mod:`microdomains.analysis`); NaN where it has none.
     """
     g = grid.sel(P=P, a_d=a_d, domain=domain)
     s = grid["s_bin"].values
     p = g["pdf_pooled"].values
-    if "pdf_se" in grid:
-        se_r = g["pdf_se"].values  # (replicate, s_bin)
-        n = max(int(g["n_replicates"]), 1)
-        se = np.sqrt(np.nansum(se_r**2, axis=0)) / n
-    else:
-        se = np.full_like(p, np.nan)
+    se = g["pdf_pooled_se"].values if "pdf_pooled_se" in grid else np.full_like(p, np.nan)
     ok = np.isfinite(p) & (p > 0)
     return s[ok], p[ok], se[ok]
 
 
 def scalar(grid, name: str, P: float, a_d: float, domain: float) -> tuple[float, float]:
-    """A replicate-pooled scalar and its s.e. (``name``_pooled, ``name``_pooled_se)."""
+    """A replicate-pooled scalar and its s.e. (``name``_pooled, ``name``_pooled_se: the
+    bootstrap times the grid's measured inflation)."""
     g = grid.sel(P=P, a_d=a_d, domain=domain)
     v = float(g[f"{name}_pooled"])
     se_name = f"{name}_pooled_se"
