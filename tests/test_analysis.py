@@ -352,3 +352,32 @@ def test_pooled_se_is_the_bootstrap_times_the_inflation_measured_between_replica
     ok = np.isfinite(pb)
     np.testing.assert_allclose(p[ok], float(g.se_inflation_applied.sel(observable="pdf"))
                                * pb[ok], rtol=1e-12)
+
+
+def test_fit_pooled_se_is_the_model_error_times_the_inflation_of_the_replicates_fits(
+        stats_files, monkeypatch, tmp_path):
+    # replicates with fits set by hand: two usable, one degenerate (left out), one cell apart
+    fits = [([1.0, 10.0, 0.5, 2.0], [0.1, 1.0, 0.05, 0.1], 0),
+            ([1.3, 12.0, 0.4, 2.3], [0.1, 2.0, 0.05, 0.1], 0),
+            ([9.0, 90.0, 9.0, 9.0], [0.1, 1.0, 0.05, 0.1], int(st.FitFlag.AT_BOUND))]
+    files = []
+    for k, (v, e, flag) in enumerate(fits):
+        b = open_stats(stats_files[min(k, 1)]).load()
+        b.attrs["replicate"] = k
+        b["fit_value"] = b["fit_value"].copy(data=v)
+        b["fit_se"] = b["fit_se"].copy(data=e)
+        b["fit_flag"] = b["fit_flag"].copy(data=np.int16(flag))
+        files.append(write_stats(b, tmp_path / f"r{k}.nc"))
+    monkeypatch.setattr("microdomains.stats.SE_INFLATION_MIN_DOF", 1)
+    g = aggregate(files)
+    for k, name in enumerate(st.FIT_PARAMS):
+        v = np.array([fits[0][0][k], fits[1][0][k]])
+        e = np.array([fits[0][1][k], fits[1][1][k]])
+        o = {"observable": f"fit_{name}"}
+        assert int(g.se_inflation_dof.sel(**o)) == 1
+        want = math.sqrt(np.var(v, ddof=1) / np.mean(e**2))
+        assert float(g.se_inflation_factor.sel(**o)) == pytest.approx(want, rel=1e-12)
+        assert float(g.se_inflation_applied.sel(**o)) == pytest.approx(max(want, 1.0))
+        model = g.fit_pooled_se_model.isel(param=k).values
+        np.testing.assert_array_equal(g.fit_pooled_se.isel(param=k).values,
+                                      model * max(want, 1.0))

@@ -257,12 +257,13 @@ def test_se_inflation_matches_a_loop_over_groups():
     v, e = _replicates(rng, 40, 4, 1.5)
     v[rng.random(v.shape) < 0.2] = np.nan
     e[0, :] = np.nan  # a group without errors
-    e[1, 1:] = 0.0  # one usable replicate left: not a group
+    e[1, :] = 0.0  # errors all zero: nothing to compare with
+    e[2, 0], v[2, 0] = 0.0, 0.0  # an empty p(s) bin of one replicate: a value, kept
     num = dof = groups = 0
     for vr, er in zip(v, e, strict=True):
         keep = [(a, b) for a, b in zip(vr, er, strict=True)
-                if math.isfinite(a) and math.isfinite(b) and b > 0]
-        if len(keep) < 2:
+                if math.isfinite(a) and math.isfinite(b)]
+        if len(keep) < 2 or sum(b * b for _, b in keep) == 0:
             continue
         vals = [a for a, _ in keep]
         mean = sum(vals) / len(vals)

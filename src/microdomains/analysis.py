@@ -69,6 +69,9 @@ the scatter between replicates exceeds the bootstrap, measured over all cells of
 bootstrap of one replicate was measured 1.36-1.42x below the scatter between seeds at D = 40
 (``benchmarks/results/replicates.md``): it misses the seed-level offset of the colony's slow
 memory. ``se_inflation_factor`` (+``_se``, ``_dof``, ``_groups``) keep the measurement.
+The Eq. 1 fit of the pooled counts likewise: ``fit_pooled_se`` = ``fit_pooled_se_model`` (the
+fit's own errors) x the factor measured on the replicates' own fits (observables
+``fit_c1``, ``fit_gamma1``, ``fit_c2``, ``fit_gamma2``; degenerate fits left out).
 """
 
 from __future__ import annotations
@@ -783,22 +786,30 @@ def _add_pooled(grid, edges):
         ss = ((v - mean) ** 2).sum("replicate", min_count=1)
         return np.sqrt(ss / (n - 1).where(n >= 2)) / np.sqrt(n.where(n >= 2))
 
-    def inflation(name):
-        # (cells x ..., replicate) views of the replicate values and their bootstrap se
-        v = grid[name].transpose(..., "replicate")
-        e = grid[f"{name}_se"].transpose(..., "replicate")
-        n_r = v.sizes["replicate"]
-        return st.se_inflation(v.values.reshape(-1, n_r), e.values.reshape(-1, n_r))
+    def replicates_last(da):
+        # (groups, replicate): every other dim flattened into groups
+        da = da.transpose(..., "replicate")
+        return da.values.reshape(-1, da.sizes["replicate"])
 
-    observables = ("mean_size", "aw_mean_size", "tail_weight", "pdf")
-    infl = {name: inflation(name) for name in observables}
-    grid.coords["observable"] = list(observables)
+    infl = {name: st.se_inflation(replicates_last(grid[name]),
+                                  replicates_last(grid[f"{name}_se"]))
+            for name in ("mean_size", "aw_mean_size", "tail_weight", "pdf")}
+    # Eq. 1 parameters: the replicates' own fits (degenerate ones left out) against their
+    # standard errors; the pooled fit's errors get the same factor
+    flag = grid["fit_flag"]
+    usable = flag.notnull() & ((flag.fillna(0).astype(np.int64) & int(st.FIT_DEGENERATE)) == 0)
+    for k, name in enumerate(st.FIT_PARAMS):
+        infl[f"fit_{name}"] = st.se_inflation(
+            replicates_last(grid["fit_value"].isel(param=k).where(usable)),
+            replicates_last(grid["fit_se"].isel(param=k).where(usable)))
+    observables = list(infl)
+    grid.coords["observable"] = observables
     for field, long_name in (
-            ("factor", "scatter between replicates / their bootstrap s.e. (whole grid)"),
+            ("factor", "scatter between replicates / their stated s.e. (whole grid)"),
             ("factor_se", "standard error of se_inflation_factor (chi-square)"),
             ("dof", "replicate degrees of freedom behind se_inflation_factor"),
             ("groups", "cells (x bins for pdf) behind se_inflation_factor"),
-            ("applied", "factor applied to the bootstrap in *_pooled_se (>= 1; 1 below "
+            ("applied", "factor applied in *_pooled_se (>= 1; 1 below "
                         f"{st.SE_INFLATION_MIN_DOF} dof)")):
         key = "n_groups" if field == "groups" else field
         vals = [getattr(infl[o], key) for o in observables]
@@ -834,7 +845,12 @@ def _add_pooled(grid, edges):
             long_name=f"s.e. of {name} from the scatter between replicates "
                       "(sd / sqrt(n) over replicates with a value; NaN below 2)", **size_u)
     grid["fit_pooled_value"] = ((*dims, "param"), fit_v, {"long_name": "Eq. 1 parameters"})
-    grid["fit_pooled_se"] = ((*dims, "param"), fit_se, {"long_name": "standard errors"})
+    fit_f = np.array([infl[f"fit_{name}"].applied for name in st.FIT_PARAMS])
+    grid["fit_pooled_se_model"] = ((*dims, "param"), fit_se, {
+        "long_name": "standard errors of the fit (Poisson deviance, scaled by chi2_red > 1)"})
+    grid["fit_pooled_se"] = ((*dims, "param"), fit_se * fit_f, {
+        "long_name": "standard errors: fit_pooled_se_model x se_inflation_applied of the "
+                     "parameter"})
     grid["fit_pooled_flag"] = (dims, fit_flag, _fit_flag_attrs())
     grid["fit_pooled_s_min"] = (dims, fit_lo, size_u)
     grid["fit_pooled_s_max"] = (dims, fit_hi, size_u)

@@ -381,7 +381,9 @@ def se_inflation(values: np.ndarray, se: np.ndarray, min_dof: int | None = None
 
     ``values``, ``se`` : (groups, replicates) arrays, NaN where a replicate has no value.
     A group (a grid cell, or a cell and a p(s) bin) counts with the replicates that have a
-    finite value and a finite se > 0, when there are at least two. Each group's ratio
+    finite value and a finite se, when there are at least two and their mean square se is
+    > 0 (a p(s) bin that is empty in one replicate has p = 0 with se = 0 there: a real value,
+    kept). Each group's ratio
     s^2 / <se^2> is scale-free (cells with large values do not dominate); under the
     hypothesis "the true error is factor x the stated one in every group" the ratio is
     factor^2 chi^2_(n-1) / (n - 1), so the dof-weighted mean estimates factor^2 without bias.
@@ -394,17 +396,16 @@ def se_inflation(values: np.ndarray, se: np.ndarray, min_dof: int | None = None
     if v.shape != e.shape or v.ndim != 2:
         raise ValueError(f"se_inflation needs values and se of one (groups, replicates) shape, "
                          f"got {v.shape} and {e.shape}")
-    ok = np.isfinite(v) & np.isfinite(e) & (e > 0)
+    ok = np.isfinite(v) & np.isfinite(e)
     n = ok.sum(1)
-    use = n >= 2
+    ms = (np.where(ok, e, 0.0) ** 2).sum(1) / np.maximum(n, 1)
+    use = (n >= 2) & (ms > 0)
     if not use.any():
         return SeInflation(math.nan, math.nan, 0, 0, 1.0)
-    v, e, ok, n = v[use], e[use], ok[use], n[use]
-    z = np.where(ok, v, 0.0)
-    mean = z.sum(1) / n
+    v, ok, n, ms = v[use], ok[use], n[use], ms[use]
+    mean = np.where(ok, v, 0.0).sum(1) / n
     s2 = (np.where(ok, v - mean[:, None], 0.0) ** 2).sum(1) / (n - 1)
-    se2 = np.where(ok, e, 0.0) ** 2
-    ratio = s2 / (se2.sum(1) / n)
+    ratio = s2 / ms
     dof = int((n - 1).sum())
     factor = math.sqrt(float(((n - 1) * ratio).sum()) / dof)
     applied = max(factor, 1.0) if dof >= min_dof else 1.0
