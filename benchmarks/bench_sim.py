@@ -26,7 +26,9 @@ load average before each scene is recorded):
 - ``step``: production steps (all rhs evaluations of the rkc1 stages, spectral bound
   refreshes, list checks and rebuilds, growth, divisions, removals), us per agent-step, rhs
   evaluations per step, and us per agent per rhs evaluation inside a step (step time / evals:
-  the target unit with the integrator's own work included).
+  the target unit with the integrator's own work included). Every step block starts from a
+  copy of the same state (identical work for each thread count; the final states are
+  compared bit for bit, ``steps_identical_across_threads``).
 - speedups 1 -> 2 threads of both, candidate pairs per agent, rebuilds per 100 steps, median
   overlap / w, memory per agent (state, neighbour list, scratch, plus the peak of the
   temporaries of one step) and the wall time per cell-generation (us/agent-step x ln 2 / dt),
@@ -41,6 +43,7 @@ benchmarks/results/sim.md + sim.json.
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import math
 import os
@@ -209,7 +212,6 @@ def measure(run: _Run, threads: list[int], repeats: int, block_steps: int) -> li
     docstring); one row per thread count."""
     s = run.state
     sysm = run.system
-    integ = run.integrator
     load0 = _load()
     # warm up (compilation, caches) on every thread count
     for t in threads:
@@ -235,24 +237,32 @@ def measure(run: _Run, threads: list[int], repeats: int, block_steps: int) -> li
     n_rhs = s.n_alive
     pairs = len(sysm.nlist.nbr) / max(1, s.n_alive)
     # ---- production steps ------------------------------------------------------------------
+    # every block starts from a copy of the same run: identical work on every thread count
+    # (the trajectory is bitwise independent of it, checked below). Blocks that continued
+    # the run instead measured a colony that kept compressing (packed scenes grow denser
+    # block by block), so the earlier 1-thread blocks won the fastest-of comparison.
+    start = copy.deepcopy(run)
     counts = {t: {"steps": 0, "evals": 0.0, "builds": 0} for t in threads}
+    ends: dict[int, np.ndarray] = {}
 
     def step_block():
         t = numba.get_num_threads()
-        n0, e0, b0 = s.n_alive, integ.stats()["rhs_evals"], sysm.nlist.n_builds
+        r = copy.deepcopy(start)
+        n0, e0, b0 = r.state.n_alive, r.integrator.stats()["rhs_evals"], r.system.nlist.n_builds
         t1 = time.perf_counter()
-        run.advance(s.t, 1e9, max_steps=block_steps)
+        r.advance(r.state.t, 1e9, max_steps=block_steps)
         el = time.perf_counter() - t1
         c = counts[t]
+        evals = r.integrator.stats()["rhs_evals"] - e0
         c["steps"] += block_steps
-        c["evals"] += integ.stats()["rhs_evals"] - e0
-        c["builds"] += sysm.nlist.n_builds - b0
-        # per agent per rhs evaluation: the stage count of rkc1 follows the state, which
-        # moves on between blocks, so blocks are compared per evaluation
-        evals = integ.stats()["rhs_evals"] - e0
-        return el / evals / (0.5 * (n0 + s.n_alive))
+        c["evals"] += evals
+        c["builds"] += r.system.nlist.n_builds - b0
+        order = np.argsort(r.state.id)
+        ends[t] = np.concatenate([r.state.x[order], r.state.y[order], r.state.theta[order]])
+        return el / evals / (0.5 * (n0 + r.state.n_alive))
 
     step_rhs = _interleaved(step_block, threads, repeats)
+    identical = all(np.array_equal(ends[threads[0]], ends[t]) for t in threads)
     # ---- memory: persistent arrays + the peak of the temporaries of one step ---------------
     tracemalloc.start()
     run.advance(s.t, 1e9, max_steps=1)
@@ -284,6 +294,7 @@ def measure(run: _Run, threads: list[int], repeats: int, block_steps: int) -> li
             "ms_per_cell_generation": step_t * 1e3 * math.log(2.0) / run.params.dt,
             "load_1min": load0,
             "t": s.t,
+            "steps_identical_across_threads": identical,
         })
     return rows
 
@@ -356,7 +367,10 @@ def main(argv=None) -> int:
         "'rhs/step' of them): <= 0.5 us at P = 1, <= 1.5 us at other P, 2 threads >= 1.7x one, "
         "<= 1 kB/agent. 'rhs' = System.rhs as an rkc stage calls it; 'in step' = step time / "
         "rhs evaluations (integrator, spectral bound, events included; blocks compared per "
-        "evaluation, us/agent-step = that x the mean rhs/step). 'machine' = the 1 -> 2 thread "
+        "evaluation, us/agent-step = that x the mean rhs/step; every step block starts from "
+        "the same state, so both thread counts do the same work, and their final states were "
+        f"bit-identical in {sum(r['steps_identical_across_threads'] for r in rows)} of "
+        f"{len(rows)} rows). 'machine' = the 1 -> 2 thread "
         "speedup of a pure-arithmetic probe kernel timed right before each rhs block (what "
         "the shared vCPUs gave at that moment; 2.0 on an idle host). CellModeller: 17 ms "
         "wall per cell-generation at N ~ 6e3 (2 cores). "
