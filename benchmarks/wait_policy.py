@@ -1,0 +1,202 @@
+"""OpenMP wait policy of a two-thread cell: does a spinning worker make the steps faster?
+
+Why: on this machine a D = 150 force evaluation on two threads is ~1.8x faster than on one in
+isolation (bench_sim.py, 'rhs'), but whole production steps gain much less ('in step'). Timing
+every force evaluation inside the steps shows why: most calls scale, but some wait milliseconds
+for the second thread (its vCPU was given away while the worker slept between parallel
+regions, or taken by the host). ``OMP_WAIT_POLICY=ACTIVE`` keeps the worker spinning; it must
+be set before the threading layer starts, so every configuration runs in its own process.
+
+Measured, per scene (the grown D = 150 production scene GROWN_D150 and the packed P = 1,
+D = 150 scene of bench_sim.py): for each configuration (1 thread; 2 threads with the default
+policy; 2 threads with ACTIVE) a fresh process restores the scene, warms up WARMUP_STEPS
+production steps, then times BLOCKS blocks of STEPS steps, each from a copy of the same state
+(identical work: the final states are compared bit for bit across configurations). The
+configurations alternate over ROUNDS rounds (this machine's speed drifts by ~10 % over
+minutes). Per configuration: the fastest block, the median block, the speedup over one thread
+(fastest / fastest, and the median over rounds of the per-round ratio of median blocks), and
+the force evaluations that took more than SLOW_FACTOR x the median call (their number and
+their excess time as a share of all force-evaluation time).
+
+Usage: python benchmarks/wait_policy.py [--rounds 3]. Writes benchmarks/results/wait_policy.md
+and .json. Needs both cores (run nothing beside it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import hashlib
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from bench_sim import (  # noqa: E402
+    GROWN_D150,
+    RESULTS,
+    prepared_run,
+    production_params,
+    restored_run,
+)
+
+from microdomains.provenance import atomic_path, code_version  # noqa: E402
+
+WARMUP_STEPS = 3
+STEPS = 30
+BLOCKS = 3
+ROUNDS = 3
+#: a force evaluation slower than this many times the median call counts as stalled
+SLOW_FACTOR = 1.5
+#: (label, threads, OMP_WAIT_POLICY or None for the library default)
+CONFIGS = [("1 thread", 1, None), ("2 threads, default wait", 2, None),
+           ("2 threads, ACTIVE", 2, "ACTIVE")]
+
+
+def child(scene: Path, threads: int) -> dict:
+    """One configuration in this process: time BLOCKS blocks of STEPS steps (see module)."""
+    import numba
+
+    import microdomains.sim.system as system_mod
+
+    numba.set_num_threads(threads)
+    run = restored_run(production_params(1.0, 150.0), scene)
+    run.advance(run.state.t, 1e9, max_steps=WARMUP_STEPS)
+    start = copy.deepcopy(run)
+    calls: list[float] = []
+    inner = system_mod.velocities
+
+    def timed(*args, **kw):
+        t0 = time.perf_counter()
+        out = inner(*args, **kw)
+        calls.append(time.perf_counter() - t0)
+        return out
+
+    system_mod.velocities = timed
+    blocks, evals, block_calls = [], 0, []
+    for _ in range(BLOCKS):
+        r = copy.deepcopy(start)
+        calls.clear()
+        e0 = r.integrator.stats()["rhs_evals"]
+        t0 = time.perf_counter()
+        r.advance(r.state.t, 1e9, max_steps=STEPS)
+        blocks.append(time.perf_counter() - t0)
+        evals = int(r.integrator.stats()["rhs_evals"] - e0)
+        block_calls.append(np.array(calls))
+    c = block_calls[int(np.argmin(blocks))]  # the calls of the fastest block
+    med = float(np.median(c))
+    slow = c > SLOW_FACTOR * med
+    order = np.argsort(r.state.id)
+    final = np.concatenate([r.state.x[order], r.state.y[order], r.state.theta[order]])
+    return {"threads": threads, "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY") or "default",
+            "blocks_s": blocks, "rhs_evals": evals, "agents": int(r.state.n_alive),
+            "median_call_ms": med * 1e3, "slow_calls": int(slow.sum()), "calls": int(len(c)),
+            "slow_excess_share": float((c[slow] - med).sum() / c.sum()),
+            "final_state_sha1": hashlib.sha1(final.tobytes()).hexdigest()}
+
+
+def measure(scene: Path, rounds: int) -> dict:
+    runs: dict[str, list[dict]] = {label: [] for label, _, _ in CONFIGS}
+    for rnd in range(rounds):
+        for label, threads, policy in CONFIGS:
+            env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+            if policy:
+                env["OMP_WAIT_POLICY"] = policy
+            out = subprocess.run([sys.executable, __file__, "--child", str(scene), str(threads)],
+                                 env=env, check=True, capture_output=True, text=True).stdout
+            runs[label].append(json.loads(out.strip().splitlines()[-1]))
+            print(f"  round {rnd + 1}/{rounds} {label}: blocks "
+                  f"{', '.join(f'{b:.2f}' for b in runs[label][-1]['blocks_s'])} s", flush=True)
+    base = runs[CONFIGS[0][0]]
+    rows = []
+    for label, _, _ in CONFIGS:
+        rs = runs[label]
+        fastest = min(min(r["blocks_s"]) for r in rs)
+        per_round = [np.median(b["blocks_s"]) / np.median(r["blocks_s"])
+                     for b, r in zip(base, rs, strict=True)]
+        rows.append({"config": label, "fastest_s": fastest,
+                     "median_s": float(np.median([np.median(r["blocks_s"]) for r in rs])),
+                     "speedup_fastest": min(min(b["blocks_s"]) for b in base) / fastest,
+                     "speedup_per_round_median": float(np.median(per_round)),
+                     "per_round": per_round,
+                     "slow_calls": [r["slow_calls"] for r in rs], "calls": rs[0]["calls"],
+                     "slow_excess_share": [r["slow_excess_share"] for r in rs],
+                     "median_call_ms": [r["median_call_ms"] for r in rs],
+                     "rhs_evals": rs[0]["rhs_evals"], "agents": rs[0]["agents"]})
+    hashes = {r["final_state_sha1"] for rs in runs.values() for r in rs}
+    return {"rows": rows, "identical": len(hashes) == 1, "runs": runs}
+
+
+def write(data: dict) -> None:
+    m = data["meta"]
+    L = ["# OpenMP wait policy of a two-thread cell (wait_policy.py)", "",
+         f"code {m['code_version']}; production rkc1 steps (dt = 1e-3, E = 1.8e5), {STEPS} steps "
+         f"per block from a copy of the same state after {WARMUP_STEPS} warm-up steps, "
+         f"{BLOCKS} blocks per process, one process per configuration, {m['rounds']} rounds "
+         "alternating the configurations; load average (1 min) "
+         f"{m['load_start']:.2f} at the start, {m['load_end']:.2f} at the end; wall time "
+         f"{m['wall_s']:.0f} s. 'stalled calls': force evaluations of the fastest block slower "
+         f"than {SLOW_FACTOR} x its median call, per round; 'stall share': their time beyond "
+         "the median, as a share of all force-evaluation time.", ""]
+    for scene, res in data["scenes"].items():
+        r0 = res["rows"][0]
+        L += [f"## {scene}: N = {r0['agents']}, {r0['rhs_evals']} force evaluations per block; "
+              "final states bit-identical across configurations: "
+              f"{'yes' if res['identical'] else 'NO'}", "",
+              "| configuration | fastest block s | median block s | speedup (fastest) | "
+              "speedup (median of rounds) | per round | median call ms | stalled calls | "
+              "stall share |", "|---|---|---|---|---|---|---|---|---|"]
+        for r in res["rows"]:
+            L.append(f"| {r['config']} | {r['fastest_s']:.3f} | {r['median_s']:.3f} | "
+                     f"{r['speedup_fastest']:.2f} | {r['speedup_per_round_median']:.2f} | "
+                     f"{', '.join(f'{v:.2f}' for v in r['per_round'])} | "
+                     f"{', '.join(f'{v:.2f}' for v in r['median_call_ms'])} | "
+                     f"{', '.join(str(v) for v in r['slow_calls'])} of {r['calls']} | "
+                     f"{', '.join(f'{v:.0%}' for v in r['slow_excess_share'])} |")
+        L.append("")
+    with atomic_path(RESULTS / "wait_policy.json") as p:
+        p.write_text(json.dumps(data, indent=1))
+    with atomic_path(RESULTS / "wait_policy.md") as p:
+        p.write_text("\n".join(L))
+    print("\n".join(L))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rounds", type=int, default=ROUNDS)
+    ap.add_argument("--child", nargs=2, metavar=("SCENE", "THREADS"), help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.child:
+        print(json.dumps(child(Path(args.child[0]), int(args.child[1]))))
+        return 0
+    if not GROWN_D150.exists():
+        print(f"{GROWN_D150} is missing: make it with calibrate_E.py --save-scene (see "
+              "bench_sim.py) before running this benchmark", file=sys.stderr)
+        return 2
+    t0 = time.perf_counter()
+    load0 = os.getloadavg()[0]
+    scenes = {}
+    with tempfile.TemporaryDirectory() as d:
+        packed = Path(d) / "packed_P1_D150.npz"
+        print("preparing the packed P = 1, D = 150 scene", flush=True)
+        np.savez(packed, **prepared_run(production_params(1.0, 150.0)).state.to_arrays())
+        for name, path in (("grown D = 150 (production scene)", GROWN_D150),
+                           ("packed P = 1, D = 150", packed)):
+            print(name, flush=True)
+            scenes[name] = measure(path, args.rounds)
+    write({"meta": {"code_version": code_version(), "rounds": args.rounds, "load_start": load0,
+                    "load_end": os.getloadavg()[0], "wall_s": time.perf_counter() - t0},
+           "scenes": scenes})
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
