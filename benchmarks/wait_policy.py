@@ -4,14 +4,15 @@ Why: on this machine a D = 150 force evaluation on two threads is ~1.8x faster t
 isolation (bench_sim.py, 'rhs'), but whole production steps gain much less ('in step'). Timing
 every force evaluation inside the steps shows why: most calls scale, but some wait milliseconds
 for the second thread (its vCPU was given away while the worker slept between parallel
-regions, or taken by the host). ``OMP_WAIT_POLICY=ACTIVE`` keeps the worker spinning; it must
-be set before the threading layer starts, so every configuration runs in its own process.
+regions, or taken by the host). ``OMP_WAIT_POLICY=ACTIVE`` keeps the worker spinning and
+``OMP_PROC_BIND=true`` pins the threads to cores (no migration onto the main thread's vCPU); both
+must be set before the threading layer starts, so every configuration runs in its own process.
 
 Measured, per scene (the grown D = 150 production scene GROWN_D150 and the packed P = 1,
-D = 150 scene of bench_sim.py): for each configuration (1 thread; 2 threads with the default
-policy; 2 threads with ACTIVE) a fresh process restores the scene, warms up WARMUP_STEPS
-production steps, then times BLOCKS blocks of STEPS steps, each from a copy of the same state
-(identical work: the final states are compared bit for bit across configurations). The
+D = 150 scene of bench_sim.py): for each configuration (CONFIGS) a fresh process restores
+the scene, warms up WARMUP_STEPS production steps, then times BLOCKS blocks of STEPS steps,
+each from a copy of the same state (identical work: the final states are compared bit for
+bit across configurations). The
 configurations alternate over ROUNDS rounds (this machine's speed drifts by ~10 % over
 minutes). Per configuration: the fastest block, the median block, the speedup over one thread
 (fastest / fastest, and the median over rounds of the per-round ratio of median blocks), and
@@ -63,9 +64,12 @@ BLOCKS = 3
 ROUNDS = 3
 #: a force evaluation slower than this many times the median call counts as stalled
 SLOW_FACTOR = 1.5
-#: (label, threads, OMP_WAIT_POLICY or None for the library default)
-CONFIGS = [("1 thread", 1, None), ("2 threads, default wait", 2, None),
-           ("2 threads, ACTIVE", 2, "ACTIVE")]
+#: (label, threads, OpenMP environment: {} = the library defaults)
+CONFIGS = [("1 thread", 1, {}), ("2 threads, default wait", 2, {}),
+           ("2 threads, ACTIVE", 2, {"OMP_WAIT_POLICY": "ACTIVE"}),
+           ("2 threads, bound to cores", 2, {"OMP_PROC_BIND": "true", "OMP_PLACES": "cores"})]
+#: the variables a configuration may set (cleared from the inherited environment first)
+OMP_VARIABLES = ("OMP_WAIT_POLICY", "OMP_PROC_BIND", "OMP_PLACES", "GOMP_SPINCOUNT")
 
 
 def child(scene: Path, threads: int) -> dict:
@@ -103,7 +107,7 @@ def child(scene: Path, threads: int) -> dict:
     slow = c > SLOW_FACTOR * med
     order = np.argsort(r.state.id)
     final = np.concatenate([r.state.x[order], r.state.y[order], r.state.theta[order]])
-    return {"threads": threads, "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY") or "default",
+    return {"threads": threads, "omp": {k: os.environ[k] for k in OMP_VARIABLES if k in os.environ},
             "blocks_s": blocks, "rhs_evals": evals, "agents": int(r.state.n_alive),
             "median_call_ms": med * 1e3, "slow_calls": int(slow.sum()), "calls": int(len(c)),
             "slow_excess_share": float((c[slow] - med).sum() / c.sum()),
@@ -113,10 +117,8 @@ def child(scene: Path, threads: int) -> dict:
 def measure(scene: Path, rounds: int) -> dict:
     runs: dict[str, list[dict]] = {label: [] for label, _, _ in CONFIGS}
     for rnd in range(rounds):
-        for label, threads, policy in CONFIGS:
-            env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
-            if policy:
-                env["OMP_WAIT_POLICY"] = policy
+        for label, threads, omp in CONFIGS:
+            env = {k: v for k, v in os.environ.items() if k not in OMP_VARIABLES} | omp
             out = subprocess.run([sys.executable, __file__, "--child", str(scene), str(threads)],
                                  env=env, check=True, capture_output=True, text=True).stdout
             runs[label].append(json.loads(out.strip().splitlines()[-1]))
