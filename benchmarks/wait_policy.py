@@ -19,12 +19,13 @@ minutes). Per configuration: the fastest block, the median block, the speedup ov
 the force evaluations that took more than SLOW_FACTOR x the median call (their number and
 their excess time as a share of all force-evaluation time).
 
-Outcome (results/wait_policy.md): ACTIVE does not remove the stalls (grown scene 1.65x
-against 1.65x per round, packed 1.26x against 1.22x), so the package leaves the policy to the
-user; the stalls (8-9 % of the two-thread force-evaluation time in the grown scene, 20-31 %
-in the packed one, each stalled call ~5 ms late) are what keeps the step speedup below the
-force evaluation's. An earlier in-process comparison seemed to show a gain: the spinning
-worker had slowed the one-thread blocks beside it, hence one process per configuration.
+Outcome (results/wait_policy.md): neither ACTIVE nor binding removes the stalls (their number,
+~1 in 8 calls, ~5 ms each, and their share of the time stay the same; the speedups move
+within the spread between runs), so the package leaves both to the user. The stalls fall
+evenly on every stage of a step (not on the reallocations or the list rebuilds), which points
+at the second vCPU being taken away (this guest reports no steal time and no CPU quota).
+An earlier in-process comparison seemed to show a gain from ACTIVE: the spinning worker had
+slowed the one-thread blocks beside it, hence one process per configuration.
 
 Usage: python benchmarks/wait_policy.py [--rounds 3]. Writes benchmarks/results/wait_policy.md
 and .json. Needs both cores (run nothing beside it).
