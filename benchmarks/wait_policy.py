@@ -83,35 +83,59 @@ def child(scene: Path, threads: int) -> dict:
     run = restored_run(production_params(1.0, 150.0), scene)
     run.advance(run.state.t, 1e9, max_steps=WARMUP_STEPS)
     start = copy.deepcopy(run)
+    import microdomains.sim.integrators as integ_mod
+
     calls: list[float] = []
+    where: list[tuple[int, bool]] = []  # (call index within its step, list rebuilt before it)
+    pos = {"k": 0, "builds": -1}
     inner = system_mod.velocities
+    inner_step = integ_mod.RKC1.step
 
     def timed(*args, **kw):
+        nlist = args[9]
         t0 = time.perf_counter()
         out = inner(*args, **kw)
         calls.append(time.perf_counter() - t0)
+        where.append((pos["k"], nlist.n_builds != pos["builds"]))
+        pos["k"] += 1
+        pos["builds"] = nlist.n_builds
         return out
 
+    def step(self, *args, **kw):
+        pos["k"] = 0
+        return inner_step(self, *args, **kw)
+
     system_mod.velocities = timed
-    blocks, evals, block_calls = [], 0, []
+    integ_mod.RKC1.step = step
+    blocks, evals, block_calls, block_where = [], 0, [], []
     for _ in range(BLOCKS):
         r = copy.deepcopy(start)
         calls.clear()
+        where.clear()
         e0 = r.integrator.stats()["rhs_evals"]
         t0 = time.perf_counter()
         r.advance(r.state.t, 1e9, max_steps=STEPS)
         blocks.append(time.perf_counter() - t0)
         evals = int(r.integrator.stats()["rhs_evals"] - e0)
         block_calls.append(np.array(calls))
-    c = block_calls[int(np.argmin(blocks))]  # the calls of the fastest block
+        block_where.append(np.array(where))
+    fastest = int(np.argmin(blocks))
+    c = block_calls[fastest]  # the calls of the fastest block
     med = float(np.median(c))
     slow = c > SLOW_FACTOR * med
+    k, rebuilt = block_where[fastest][:, 0], block_where[fastest][:, 1].astype(bool)
     order = np.argsort(r.state.id)
     final = np.concatenate([r.state.x[order], r.state.y[order], r.state.theta[order]])
     return {"threads": threads, "omp": {k: os.environ[k] for k in OMP_VARIABLES if k in os.environ},
             "blocks_s": blocks, "rhs_evals": evals, "agents": int(r.state.n_alive),
             "median_call_ms": med * 1e3, "slow_calls": int(slow.sum()), "calls": int(len(c)),
             "slow_excess_share": float((c[slow] - med).sum() / c.sum()),
+            # where the stalls fall: the first call of a step (after the events and the
+            # reallocation of the scratch arrays), a call right after a list rebuild, the rest
+            "stall_rate_first_call": float(slow[k == 0].mean()),
+            "stall_rate_after_rebuild": float(slow[rebuilt & (k > 0)].mean())
+            if np.any(rebuilt & (k > 0)) else float("nan"),
+            "stall_rate_other_calls": float(slow[~rebuilt & (k > 0)].mean()),
             "final_state_sha1": hashlib.sha1(final.tobytes()).hexdigest()}
 
 
@@ -139,6 +163,8 @@ def measure(scene: Path, rounds: int) -> dict:
                      "per_round": per_round,
                      "slow_calls": [r["slow_calls"] for r in rs], "calls": rs[0]["calls"],
                      "slow_excess_share": [r["slow_excess_share"] for r in rs],
+                     **{f"stall_rate_{w}": float(np.nanmean([r[f"stall_rate_{w}"] for r in rs]))
+                        for w in ("first_call", "after_rebuild", "other_calls")},
                      "median_call_ms": [r["median_call_ms"] for r in rs],
                      "rhs_evals": rs[0]["rhs_evals"], "agents": rs[0]["agents"]})
     hashes = {r["final_state_sha1"] for rs in runs.values() for r in rs}
@@ -155,7 +181,10 @@ def write(data: dict) -> None:
          f"{m['load_start']:.2f} at the start, {m['load_end']:.2f} at the end; wall time "
          f"{m['wall_s']:.0f} s. 'stalled calls': force evaluations of the fastest block slower "
          f"than {SLOW_FACTOR} x its median call, per round; 'stall share': their time beyond "
-         "the median, as a share of all force-evaluation time.", ""]
+         "the median, as a share of all force-evaluation time; the last column: the share of "
+         "calls that stalled among the first calls of a step (after the events and the "
+         "reallocation of the scratch arrays), the calls right after a neighbour-list "
+         "rebuild, and all other calls (mean over rounds).", ""]
     for scene, res in data["scenes"].items():
         r0 = res["rows"][0]
         L += [f"## {scene}: N = {r0['agents']}, {r0['rhs_evals']} force evaluations per block; "
@@ -163,14 +192,17 @@ def write(data: dict) -> None:
               f"{'yes' if res['identical'] else 'NO'}", "",
               "| configuration | fastest block s | median block s | speedup (fastest) | "
               "speedup (median of rounds) | per round | median call ms | stalled calls | "
-              "stall share |", "|---|---|---|---|---|---|---|---|---|"]
+              "stall share | stalled: first call of a step / after a rebuild / other |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
         for r in res["rows"]:
             L.append(f"| {r['config']} | {r['fastest_s']:.3f} | {r['median_s']:.3f} | "
                      f"{r['speedup_fastest']:.2f} | {r['speedup_per_round_median']:.2f} | "
                      f"{', '.join(f'{v:.2f}' for v in r['per_round'])} | "
                      f"{', '.join(f'{v:.2f}' for v in r['median_call_ms'])} | "
                      f"{', '.join(str(v) for v in r['slow_calls'])} of {r['calls']} | "
-                     f"{', '.join(f'{v:.0%}' for v in r['slow_excess_share'])} |")
+                     f"{', '.join(f'{v:.0%}' for v in r['slow_excess_share'])} | "
+                     f"{r['stall_rate_first_call']:.0%} / {r['stall_rate_after_rebuild']:.0%} / "
+                     f"{r['stall_rate_other_calls']:.0%} |")
         L.append("")
     with atomic_path(RESULTS / "wait_policy.json") as p:
         p.write_text(json.dumps(data, indent=1))
