@@ -19,16 +19,19 @@ minutes). Per configuration: the fastest block, the median block, the speedup ov
 the force evaluations that took more than SLOW_FACTOR x the median call (their number and
 their excess time as a share of all force-evaluation time).
 
-Outcome (results/wait_policy.md): neither ACTIVE nor binding removes the stalls (their number,
-~1 in 8 calls, ~5 ms each, and their share of the time stay the same; the speedups move
-within the spread between runs), so the package leaves both to the user. The stalls fall
-evenly on every stage of a step (not on the reallocations or the list rebuilds), which points
-at the second vCPU being taken away (this guest reports no steal time and no CPU quota).
-An earlier in-process comparison seemed to show a gain from ACTIVE: the spinning worker had
-slowed the one-thread blocks beside it, hence one process per configuration.
+Outcome (results/wait_policy.md; three runs): ACTIVE gives a small gain that held in every
+run (packed scene 1.25-1.34x against 1.13-1.22x, grown 1.65-1.72x against 1.60-1.68x, median of
+rounds): ``microdomains simulate`` sets it for runs on >= 2 threads
+(``microdomains._jit.configure_threads``). It does not remove the stalls (their number, 5-16 %
+of the calls at ~5 ms each, and their share of the time stay; they fall on the first calls of
+a step and on the others alike), nor does binding the threads to cores: the second vCPU of
+this machine is taken away from time to time (the guest reports no steal time and no CPU
+quota). A first in-process comparison had overstated ACTIVE: the spinning worker slowed the
+one-thread blocks beside it, hence one process per configuration.
 
-Usage: python benchmarks/wait_policy.py [--rounds 3]. Writes benchmarks/results/wait_policy.md
-and .json. Needs both cores (run nothing beside it).
+Usage: python benchmarks/wait_policy.py [--rounds 3] [--table-only]. Writes
+benchmarks/results/wait_policy.md and .json; each run keeps the earlier runs' speedups
+(``history``, table "Every run so far"). Needs both cores (run nothing beside it).
 """
 
 from __future__ import annotations
@@ -171,6 +174,23 @@ def measure(scene: Path, rounds: int) -> dict:
     return {"rows": rows, "identical": len(hashes) == 1, "runs": runs}
 
 
+def summary(data: dict) -> dict:
+    """One run in a line per scene and configuration: the speedups over one thread."""
+    return {"code_version": data["meta"]["code_version"],
+            "scenes": {scene: {r["config"]: [r["speedup_fastest"], r["speedup_per_round_median"]]
+                               for r in res["rows"]} for scene, res in data["scenes"].items()}}
+
+
+def with_history(data: dict, previous: dict | None) -> dict:
+    """``data`` with ``history``: the summaries of every earlier run (the previous json's
+    history plus the previous run itself), oldest first: this machine's speed changes from
+    run to run, so a setting is judged over all of them."""
+    history = []
+    if previous:
+        history = list(previous.get("history", [])) + [summary(previous)]
+    return {**data, "history": history}
+
+
 def write(data: dict) -> None:
     m = data["meta"]
     L = ["# OpenMP wait policy of a two-thread cell (wait_policy.py)", "",
@@ -204,6 +224,21 @@ def write(data: dict) -> None:
                      f"{r['stall_rate_first_call']:.0%} / {r['stall_rate_after_rebuild']:.0%} / "
                      f"{r['stall_rate_other_calls']:.0%} |")
         L.append("")
+    runs = data.get("history", []) + [summary(data)]
+    if len(runs) > 1:
+        L += ["Every run so far (speedup over one thread: median of rounds, fastest / fastest in "
+              "brackets; each run its own ratios):", "",
+              "| scene | configuration | " + " | ".join(
+                  f"run {k + 1} ({r['code_version']})" for k, r in enumerate(runs)) + " |",
+              "|---|---|" + "---|" * len(runs)]
+        for scene in runs[-1]["scenes"]:
+            for config in runs[-1]["scenes"][scene]:
+                cells = []
+                for r in runs:
+                    v = r["scenes"].get(scene, {}).get(config)
+                    cells.append(f"{v[1]:.2f}x ({v[0]:.2f}x)" if v else "-")
+                L.append(f"| {scene} | {config} | " + " | ".join(cells) + " |")
+        L.append("")
     with atomic_path(RESULTS / "wait_policy.json") as p:
         p.write_text(json.dumps(data, indent=1))
     with atomic_path(RESULTS / "wait_policy.md") as p:
@@ -214,10 +249,14 @@ def write(data: dict) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=ROUNDS)
+    ap.add_argument("--table-only", action="store_true", help="rewrite the md from the json")
     ap.add_argument("--child", nargs=2, metavar=("SCENE", "THREADS"), help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
         print(json.dumps(child(Path(args.child[0]), int(args.child[1]))))
+        return 0
+    if args.table_only:
+        write(json.loads((RESULTS / "wait_policy.json").read_text()))
         return 0
     if not GROWN_D150.exists():
         print(f"{GROWN_D150} is missing: make it with calibrate_E.py --save-scene (see "
@@ -234,9 +273,12 @@ def main(argv=None) -> int:
                            ("packed P = 1, D = 150", packed)):
             print(name, flush=True)
             scenes[name] = measure(path, args.rounds)
-    write({"meta": {"code_version": code_version(), "rounds": args.rounds, "load_start": load0,
-                    "load_end": os.getloadavg()[0], "wall_s": time.perf_counter() - t0},
-           "scenes": scenes})
+    js = RESULTS / "wait_policy.json"
+    previous = json.loads(js.read_text()) if js.exists() else None
+    write(with_history({"meta": {"code_version": code_version(), "rounds": args.rounds,
+                                 "load_start": load0, "load_end": os.getloadavg()[0],
+                                 "wall_s": time.perf_counter() - t0}, "scenes": scenes},
+                       previous))
     return 0
 
 

@@ -1,6 +1,13 @@
-"""The numba cache directory follows the package's sources (microdomains._jit)."""
+"""microdomains._jit: the numba cache directory follows the package's sources; the
+OpenMP wait policy of multi-threaded runs."""
+
+import os
+import subprocess
+import sys
 
 import numba
+import pytest
+import xarray as xr
 
 from microdomains import _jit
 
@@ -19,3 +26,29 @@ def test_source_hash_changes_with_any_source_file(tmp_path, monkeypatch):
     before = _jit._source_hash()
     (pkg / "b.py").write_text("y = 3\n")
     assert _jit._source_hash() != before
+
+
+def test_configure_threads_sets_the_active_wait_policy_for_two_threads_only(monkeypatch):
+    monkeypatch.delenv("OMP_WAIT_POLICY", raising=False)
+    monkeypatch.setattr(_jit, "_threads_started", lambda: False)
+    assert _jit.configure_threads(1) == "default"
+    assert "OMP_WAIT_POLICY" not in os.environ  # one thread: no spinning worker
+    assert _jit.configure_threads(2) == _jit.MULTI_THREAD_WAIT_POLICY == "ACTIVE"
+    assert os.environ["OMP_WAIT_POLICY"] == "ACTIVE"
+    monkeypatch.setenv("OMP_WAIT_POLICY", "PASSIVE")  # the user's choice is kept
+    assert _jit.configure_threads(2) == "PASSIVE" and os.environ["OMP_WAIT_POLICY"] == "PASSIVE"
+    monkeypatch.delenv("OMP_WAIT_POLICY")
+    monkeypatch.setattr(_jit, "_threads_started", lambda: True)  # too late: nothing set
+    assert _jit.configure_threads(2) == "unchanged" and "OMP_WAIT_POLICY" not in os.environ
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two numba threads")
+@pytest.mark.parametrize("threads,policy", [(1, "default"), (2, "ACTIVE")])
+def test_simulate_cli_records_the_wait_policy_it_ran_with(tmp_path, threads, policy):
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    out = tmp_path / "traj.nc"
+    subprocess.run([sys.executable, "-m", "microdomains", "simulate", "--domain", "6",
+                    "--t-end", "0.5", "--seed", "1", "--threads", str(threads), "--out",
+                    str(out), "--quiet"], check=True, env=env, capture_output=True)
+    with xr.open_dataset(out) as ds:
+        assert ds.attrs["omp_wait_policy"] == policy and ds.attrs["threads"] == threads

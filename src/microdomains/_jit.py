@@ -14,6 +14,11 @@ directories are pruned. The base directory is ``$NUMBA_CACHE_DIR`` when set, els
 ``~/.cache/microdomains/numba``.
 
 Set ``NUMBA_DISABLE_JIT=1`` to run the kernels as plain Python (slow; for coverage).
+
+Threads: :func:`configure_threads` (called by ``microdomains simulate`` before numba's
+threading layer starts) lets a run on two or more threads keep its OpenMP worker spinning
+between parallel regions (``OMP_WAIT_POLICY=ACTIVE``) unless the variable is set (see
+:data:`MULTI_THREAD_WAIT_POLICY`). Results do not depend on it (bit-identical).
 """
 
 from __future__ import annotations
@@ -58,6 +63,43 @@ SOURCE_HASH = _source_hash()
 CACHE_DIR = _set_cache_dir()
 
 JIT_OPTIONS: dict = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
+
+#: OpenMP wait policy of a run on >= 2 threads (unless OMP_WAIT_POLICY is set). Measured on
+#: this kind of machine (benchmarks/results/wait_policy.md, three runs of three rounds, one
+#: process per setting): two-thread D = 150 steps 1.25-1.34x one thread with it against
+#: 1.13-1.22x without (packed scene), 1.65-1.72x against 1.60-1.68x (grown scene): a small,
+#: consistent gain (the worker does not sleep between the two parallel regions of every force
+#: evaluation); the ~5 ms stalls of the second thread stay. Not for one thread: an idle
+#: worker spinning would take the core of a second one-thread cell (the paper config runs two
+#: at once; a one-thread run never starts the worker)
+MULTI_THREAD_WAIT_POLICY = "ACTIVE"
+
+
+def _threads_started() -> bool:
+    from numba.np.ufunc import parallel
+
+    return bool(getattr(parallel, "_is_initialized", True))
+
+
+def configure_threads(threads: int) -> str:
+    """Prepare the OpenMP environment of a process that will run ``threads`` numba threads.
+
+    Must run before numba's threading layer starts (the first parallel kernel or
+    ``numba.get/set_num_threads``), which reads the environment once. Returns the wait policy
+    in effect: the user's ``OMP_WAIT_POLICY`` if set; :data:`MULTI_THREAD_WAIT_POLICY` (now
+    set) for ``threads >= 2``; ``"default"`` for one thread; ``"unchanged"`` when the
+    threading layer had already started (nothing is set then).
+    """
+    user = os.environ.get("OMP_WAIT_POLICY")
+    if user:
+        return user
+    if _threads_started():
+        return "unchanged"
+    if int(threads) >= 2:
+        os.environ["OMP_WAIT_POLICY"] = MULTI_THREAD_WAIT_POLICY
+        return MULTI_THREAD_WAIT_POLICY
+    return "default"
+
 
 njit = functools.partial(numba.njit, **JIT_OPTIONS)
 njit_parallel = functools.partial(numba.njit, parallel=True, **JIT_OPTIONS)

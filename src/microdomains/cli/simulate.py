@@ -51,13 +51,16 @@ def load_config(path: str | None) -> dict:
 def run(args: argparse.Namespace) -> int:
     import time
 
-    from ..sim import Params, simulate
-
     cfg = load_config(args.config)
     sim_cfg = cfg["simulation"]
+    threads = args.threads if args.threads is not None else sim_cfg["threads"]
+    from .._jit import configure_threads
+
+    configure_threads(threads)  # before numba's threading layer starts
+    from ..sim import Params, simulate
+
     params = Params.from_config(cfg, P=args.P, a_d=args.a_d, domain=args.domain, seed=args.seed)
     t_end = args.t_end if args.t_end is not None else sim_cfg["t_end"]
-    threads = args.threads if args.threads is not None else sim_cfg["threads"]
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     t0 = time.perf_counter()
     ds = simulate(params, t_end, snapshot_every=sim_cfg["snapshot_every"], out=args.out,

@@ -292,7 +292,8 @@ class _Run:
         a.update(width=p.width, division_length=p.division_length,
                  newborn_length=p.newborn_length, t_end=float(t_end),
                  snapshot_every=float(snapshot_every), neighbour_skin=self.skin,
-                 rng="numpy PCG64", threads=int(threads), code_version=self.code_version)
+                 rng="numpy PCG64", threads=int(threads), code_version=self.code_version,
+                 omp_wait_policy=os.environ.get("OMP_WAIT_POLICY") or "default")
         if self.earlier_code_versions:  # resumed from checkpoints of other code
             a["earlier_code_versions"] = " ".join(self.earlier_code_versions)
         for k, v in self.integrator.stats().items():
