@@ -22,8 +22,8 @@ their excess time as a share of all force-evaluation time).
 Outcome (results/wait_policy.md; three runs): ACTIVE gives a small gain that held in every
 run (packed scene 1.25-1.34x against 1.13-1.22x, grown 1.65-1.72x against 1.60-1.68x, median of
 rounds): ``microdomains simulate`` sets it for runs on >= 2 threads
-(``microdomains._jit.configure_threads``). It does not remove the stalls (their number, 5-16 %
-of the calls at ~5 ms each, and their share of the time stay; they fall on the first calls of
+(``microdomains._jit.configure_threads``). It does not remove the stalls (their number, 5-14 %
+of the calls, and their share of the time stay; they fall on the first calls of
 a step and on the others alike), nor does binding the threads to cores: the second vCPU of
 this machine is taken away from time to time (the guest reports no steal time and no CPU
 quota). A first in-process comparison had overstated ACTIVE: the spinning worker slowed the

@@ -69,7 +69,7 @@ JIT_OPTIONS: dict = {"cache": True, "nogil": True, "fastmath": False, "error_mod
 #: process per setting): two-thread D = 150 steps 1.25-1.34x one thread with it against
 #: 1.13-1.22x without (packed scene), 1.65-1.72x against 1.60-1.68x (grown scene): a small,
 #: consistent gain (the worker does not sleep between the two parallel regions of every force
-#: evaluation); the ~5 ms stalls of the second thread stay. Not for one thread: an idle
+#: evaluation); the stalls of the second thread stay. Not for one thread: an idle
 #: worker spinning would take the core of a second one-thread cell (the paper config runs two
 #: at once; a one-thread run never starts the worker)
 MULTI_THREAD_WAIT_POLICY = "ACTIVE"
