@@ -24,10 +24,10 @@ five of six comparisons (packed scene 1.25-1.34x against 1.13-1.22x, grown 1.65-
 1.60-1.68x, median of rounds): ``microdomains simulate`` sets it for runs on >= 2 threads
 (``microdomains._jit.configure_threads``). It does not remove the stalls (their number, 5-14 %
 of the calls, and their share of the time stay; they fall on the first calls of
-a step and on the others alike), nor does binding the threads to cores: the second vCPU of
-this machine is taken away from time to time (the guest reports no steal time and no CPU
-quota). A first in-process comparison had overstated ACTIVE: the spinning worker slowed the
-one-thread blocks beside it, hence one process per configuration.
+a step and on the others alike), nor does binding the threads to cores. Their cause is open:
+the guest reports no steal time and no CPU quota, and two one-thread processes at once lose
+nothing like it (throughput.py). A first in-process comparison had overstated ACTIVE: the
+spinning worker slowed the one-thread blocks beside it, hence one process per configuration.
 
 Usage: python benchmarks/wait_policy.py [--rounds 3] [--table-only]. Writes
 benchmarks/results/wait_policy.md and .json; each run keeps the earlier runs' speedups
