@@ -381,3 +381,13 @@ def test_fit_pooled_se_is_the_model_error_times_the_inflation_of_the_replicates_
         model = g.fit_pooled_se_model.isel(param=k).values
         np.testing.assert_array_equal(g.fit_pooled_se.isel(param=k).values,
                                       model * max(want, 1.0))
+
+
+def test_pooled_se_says_whether_it_was_calibrated(stats_files, monkeypatch):
+    g = aggregate(stats_files)  # too few replicates
+    assert "not calibrated" in g.mean_size_pooled_se.attrs["long_name"]
+    assert "not calibrated" in g.fit_pooled_se.attrs["long_name"]
+    monkeypatch.setattr("microdomains.stats.SE_INFLATION_MIN_DOF", 1)
+    g = aggregate(stats_files)
+    assert "measured" in g.mean_size_pooled_se.attrs["long_name"]
+    assert "not calibrated" not in g.mean_size_pooled_se.attrs["long_name"]

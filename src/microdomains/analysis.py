@@ -736,6 +736,15 @@ def aggregate(paths: Iterable[str | os.PathLike], *, quiet: bool = True):
     return grid
 
 
+def _inflation_text(i: st.SeInflation) -> str:
+    """How a pooled s.e. was calibrated, for its long_name (says so when it was not)."""
+    if i.dof < st.SE_INFLATION_MIN_DOF:
+        return (f"1: not calibrated, {i.dof} replicate degrees of freedom < "
+                f"{st.SE_INFLATION_MIN_DOF}; the bootstrap alone was measured 1.36-1.42x too "
+                "small at D = 40")
+    return f"{i.applied:.3g}, measured {i.factor:.3g} +- {i.factor_se:.2g} over {i.dof} dof"
+
+
 def _add_pooled(grid, edges):
     """Replicate-pooled counts, p(s), means, tail weight and Eq. 1 fit (in place)."""
     counts = grid["counts"].fillna(0).sum("replicate")
@@ -835,7 +844,7 @@ def _add_pooled(grid, edges):
             long_name=f"replicate-pooled bootstrap s.e. of {name}_pooled", **u)
         grid[f"{name}_pooled_se"] = (boot * f).assign_attrs(
             long_name=f"s.e. of {name}_pooled: the bootstrap x se_inflation_applied "
-                      f"({f:.3g})", **u)
+                      f"({_inflation_text(infl[name])})", **u)
     grid["aw_mean_size_pooled"] = (s2 / s1.where(s1 > 0)).assign_attrs(
         long_name="replicate-pooled area-weighted mean size", **size_u)
     grid["tail_weight_pooled"] = (dims, tw, {"long_name": "tail weight of pdf_pooled", **size_u})
@@ -850,7 +859,9 @@ def _add_pooled(grid, edges):
         "long_name": "standard errors of the fit (Poisson deviance, scaled by chi2_red > 1)"})
     grid["fit_pooled_se"] = ((*dims, "param"), fit_se * fit_f, {
         "long_name": "standard errors: fit_pooled_se_model x se_inflation_applied of the "
-                     "parameter"})
+                     "parameter (" + "; ".join(
+                         f"{name}: {_inflation_text(infl[f'fit_{name}'])}"
+                         for name in st.FIT_PARAMS) + ")"})
     grid["fit_pooled_flag"] = (dims, fit_flag, _fit_flag_attrs())
     grid["fit_pooled_s_min"] = (dims, fit_lo, size_u)
     grid["fit_pooled_s_max"] = (dims, fit_hi, size_u)
