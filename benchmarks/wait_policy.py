@@ -68,6 +68,8 @@ BLOCKS = 3
 ROUNDS = 3
 #: a force evaluation slower than this many times the median call counts as stalled
 SLOW_FACTOR = 1.5
+#: calls counted as "right after a spectral refresh" (rkc1's Lanczos estimate)
+AFTER_REFRESH = 20
 #: (label, threads, OpenMP environment: {} = the library defaults)
 CONFIGS = [("1 thread", 1, {}), ("2 threads, default wait", 2, {}),
            ("2 threads, ACTIVE", 2, {"OMP_WAIT_POLICY": "ACTIVE"}),
@@ -89,18 +91,26 @@ def child(scene: Path, threads: int) -> dict:
     import microdomains.sim.integrators as integ_mod
 
     calls: list[float] = []
-    where: list[tuple[int, bool]] = []  # (call index within its step, list rebuilt before it)
-    pos = {"k": 0, "builds": -1}
+    # (call index within its step, list rebuilt before it, calls since the last spectral
+    # refresh of rkc1: the Lanczos estimate every RHO_REFRESH_STEPS steps)
+    where: list[tuple[int, bool, int]] = []
+    pos = {"k": 0, "builds": -1, "since_rho": 10**6}
     inner = system_mod.velocities
     inner_step = integ_mod.RKC1.step
+    inner_rho = integ_mod.spectral_estimate
+
+    def rho(*args, **kw):
+        pos["since_rho"] = 0
+        return inner_rho(*args, **kw)
 
     def timed(*args, **kw):
         nlist = args[9]
         t0 = time.perf_counter()
         out = inner(*args, **kw)
         calls.append(time.perf_counter() - t0)
-        where.append((pos["k"], nlist.n_builds != pos["builds"]))
+        where.append((pos["k"], nlist.n_builds != pos["builds"], pos["since_rho"]))
         pos["k"] += 1
+        pos["since_rho"] += 1
         pos["builds"] = nlist.n_builds
         return out
 
@@ -110,6 +120,7 @@ def child(scene: Path, threads: int) -> dict:
 
     system_mod.velocities = timed
     integ_mod.RKC1.step = step
+    integ_mod.spectral_estimate = rho
     blocks, evals, block_calls, block_where = [], 0, [], []
     for _ in range(BLOCKS):
         r = copy.deepcopy(start)
@@ -127,6 +138,7 @@ def child(scene: Path, threads: int) -> dict:
     med = float(np.median(c))
     slow = c > SLOW_FACTOR * med
     k, rebuilt = block_where[fastest][:, 0], block_where[fastest][:, 1].astype(bool)
+    since = block_where[fastest][:, 2]
     order = np.argsort(r.state.id)
     final = np.concatenate([r.state.x[order], r.state.y[order], r.state.theta[order]])
     return {"threads": threads, "omp": {k: os.environ[k] for k in OMP_VARIABLES if k in os.environ},
@@ -139,6 +151,10 @@ def child(scene: Path, threads: int) -> dict:
             "stall_rate_after_rebuild": float(slow[rebuilt & (k > 0)].mean())
             if np.any(rebuilt & (k > 0)) else float("nan"),
             "stall_rate_other_calls": float(slow[~rebuilt & (k > 0)].mean()),
+            "stall_rate_after_refresh": float(slow[since < AFTER_REFRESH].mean())
+            if np.any(since < AFTER_REFRESH) else float("nan"),
+            "stall_rate_later": float(slow[since >= AFTER_REFRESH].mean())
+            if np.any(since >= AFTER_REFRESH) else float("nan"),
             "final_state_sha1": hashlib.sha1(final.tobytes()).hexdigest()}
 
 
@@ -167,7 +183,8 @@ def measure(scene: Path, rounds: int) -> dict:
                      "slow_calls": [r["slow_calls"] for r in rs], "calls": rs[0]["calls"],
                      "slow_excess_share": [r["slow_excess_share"] for r in rs],
                      **{f"stall_rate_{w}": float(np.nanmean([r[f"stall_rate_{w}"] for r in rs]))
-                        for w in ("first_call", "after_rebuild", "other_calls")},
+                        for w in ("first_call", "after_rebuild", "other_calls",
+                                  "after_refresh", "later")},
                      "median_call_ms": [r["median_call_ms"] for r in rs],
                      "rhs_evals": rs[0]["rhs_evals"], "agents": rs[0]["agents"]})
     hashes = {r["final_state_sha1"] for rs in runs.values() for r in rs}
@@ -204,7 +221,8 @@ def write(data: dict) -> None:
          "the median, as a share of all force-evaluation time; the last column: the share of "
          "calls that stalled among the first calls of a step (after the events and the "
          "reallocation of the scratch arrays), the calls right after a neighbour-list "
-         "rebuild, and all other calls (mean over rounds).", ""]
+         "rebuild, and all other calls; and among the calls right after rkc1's spectral "
+         "(Lanczos) refresh against the later ones (means over rounds).", ""]
     for scene, res in data["scenes"].items():
         r0 = res["rows"][0]
         L += [f"## {scene}: N = {r0['agents']}, {r0['rhs_evals']} force evaluations per block; "
@@ -212,8 +230,9 @@ def write(data: dict) -> None:
               f"{'yes' if res['identical'] else 'NO'}", "",
               "| configuration | fastest block s | median block s | speedup (fastest) | "
               "speedup (median of rounds) | per round | median call ms | stalled calls | "
-              "stall share | stalled: first call of a step / after a rebuild / other |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
+              "stall share | stalled: first call of a step / after a rebuild / other | "
+              f"stalled: the {AFTER_REFRESH} calls after a spectral refresh / later |",
+              "|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in res["rows"]:
             L.append(f"| {r['config']} | {r['fastest_s']:.3f} | {r['median_s']:.3f} | "
                      f"{r['speedup_fastest']:.2f} | {r['speedup_per_round_median']:.2f} | "
@@ -222,7 +241,8 @@ def write(data: dict) -> None:
                      f"{', '.join(str(v) for v in r['slow_calls'])} of {r['calls']} | "
                      f"{', '.join(f'{v:.0%}' for v in r['slow_excess_share'])} | "
                      f"{r['stall_rate_first_call']:.0%} / {r['stall_rate_after_rebuild']:.0%} / "
-                     f"{r['stall_rate_other_calls']:.0%} |")
+                     f"{r['stall_rate_other_calls']:.0%} | "
+                     f"{r['stall_rate_after_refresh']:.0%} / {r['stall_rate_later']:.0%} |")
         L.append("")
     runs = data.get("history", []) + [summary(data)]
     if len(runs) > 1:
