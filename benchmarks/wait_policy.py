@@ -23,10 +23,11 @@ Outcome (results/wait_policy.md; three runs): ACTIVE was not slower in any run a
 five of six comparisons (packed scene 1.25-1.34x against 1.13-1.22x, grown 1.65-1.72x against
 1.60-1.68x, median of rounds): ``microdomains simulate`` sets it for runs on >= 2 threads
 (``microdomains._jit.configure_threads``). It does not remove the stalls (their number, 5-14 %
-of the calls, and their share of the time stay; they fall on the first calls of
-a step and on the others alike), nor does binding the threads to cores. Their cause is open:
-the guest reports no steal time and no CPU quota, and two one-thread processes at once lose
-nothing like it (throughput.py). A first in-process comparison had overstated ACTIVE: the
+of the calls, and their share of the time stay), nor does binding the threads to cores. The
+stalls follow rkc1's spectral refresh (the serial Lanczos estimate every 10 steps): about half
+of the 20 calls after it stall, 1-3 % of the later ones. The mechanism is open: the guest
+reports no steal time and no CPU quota, and two one-thread processes at once lose nothing
+like it (throughput.py). A first in-process comparison had overstated ACTIVE: the
 spinning worker slowed the one-thread blocks beside it, hence one process per configuration.
 
 Usage: python benchmarks/wait_policy.py [--rounds 3] [--table-only]. Writes
