@@ -19,9 +19,9 @@ minutes). Per configuration: the fastest block, the median block, the speedup ov
 the force evaluations that took more than SLOW_FACTOR x the median call (their number and
 their excess time as a share of all force-evaluation time).
 
-Outcome (results/wait_policy.md; three runs): ACTIVE was not slower in any run and faster in
-five of six comparisons (packed scene 1.25-1.34x against 1.13-1.22x, grown 1.65-1.72x against
-1.60-1.68x, median of rounds): ``microdomains simulate`` sets it for runs on >= 2 threads
+Outcome (results/wait_policy.md; four runs): ACTIVE was not slower in any run and faster in
+seven of eight comparisons (packed scene 1.24-1.34x against 1.10-1.22x, grown 1.65-1.89x
+against 1.60-1.68x, median of rounds): ``microdomains simulate`` sets it for runs on >= 2 threads
 (``microdomains._jit.configure_threads``). It does not remove the stalls (their number, 5-14 %
 of the calls, and their share of the time stay), nor does binding the threads to cores. The
 stalls follow rkc1's spectral refresh (the serial Lanczos estimate every 10 steps): about half
