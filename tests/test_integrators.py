@@ -253,6 +253,21 @@ def test_spectral_estimate_is_the_top_eigenvalue_of_the_linearised_stiffness(sce
     assert 0.97 * lam_jac <= est <= 1.5 * lam_jac
 
 
+def test_spectral_estimate_uses_no_blas_reduction(monkeypatch):
+    # a BLAS norm is rounded by BLAS's own thread count (1 ulp apart on 1 and 2 OpenBLAS
+    # threads: the trajectory depended on the machine's cores) and woke OpenBLAS's spinning
+    # threads, which stalled the next two-thread force evaluations (wait_policy.md)
+    P, make = SCENES["compression"]
+    p, st, sysm = _system(P, make())
+    want = spectral_estimate(sysm)
+
+    def no_blas(*args, **kw):
+        raise AssertionError("spectral_estimate called np.linalg.norm")
+
+    monkeypatch.setattr(np.linalg, "norm", no_blas)
+    assert spectral_estimate(sysm) == want
+
+
 def test_spectral_estimate_of_a_contact_free_state_is_zero():
     p, st, sysm = _system(1.0, [(0.0, 0.0, 0.0, L0), (10.0, 0.0, 0.0, L0)])
     assert spectral_estimate(sysm) == (0.0, 0.0)

@@ -461,7 +461,11 @@ def spectral_estimate(system, steps: int = LANCZOS_STEPS) -> tuple[float, float]
     _sqrt_mobility(system.params.kappa, system.width, st.theta, st.length, st.alive, sm)
     v0 = np.random.default_rng(LANCZOS_SEED).standard_normal((st.n, 3))
     v0[~st.alive.astype(bool)] = 0.0
-    v0 /= np.linalg.norm(v0)
+    # a serial reduction, not np.linalg.norm: BLAS rounds it by its own thread count (1 ulp
+    # apart on 1 and 2 OpenBLAS threads, so the trajectory depended on the machine's cores),
+    # and the call woke OpenBLAS's threads, whose spinning stalled about half of the next 20
+    # two-thread force evaluations (benchmarks/results/wait_policy.md)
+    v0 /= math.sqrt(_dot3(v0, v0))
     m = max(1, min(int(steps), 3 * st.n))
     alpha = np.zeros(m)
     beta = np.zeros(m)
