@@ -1,12 +1,11 @@
-"""OpenMP wait policy of a two-thread cell: does a spinning worker make the steps faster?
+"""OpenMP settings of a two-thread cell, and the force evaluations that stall inside steps.
 
-Why: on this machine a D = 150 force evaluation on two threads is ~1.8x faster than on one in
-isolation (bench_sim.py, 'rhs'), but whole production steps gain much less ('in step'). Timing
-every force evaluation inside the steps shows why: most calls scale, but some wait milliseconds
-for the second thread (its vCPU was given away while the worker slept between parallel
-regions, or taken by the host). ``OMP_WAIT_POLICY=ACTIVE`` keeps the worker spinning and
-``OMP_PROC_BIND=true`` pins the threads to cores (no migration onto the main thread's vCPU); both
-must be set before the threading layer starts, so every configuration runs in its own process.
+Why: a D = 150 force evaluation on two threads ran ~1.8x faster than on one in isolation
+(bench_sim.py, 'rhs'), whole production steps much less ('in step'). Timing every force
+evaluation inside the steps shows what is lost: calls that take far longer than the median
+(stalls). The OpenMP variables (``OMP_WAIT_POLICY=ACTIVE``: the worker spins instead of
+sleeping; ``OMP_PROC_BIND=true``: threads pinned to cores) must be set before the threading
+layer starts, so every configuration runs in its own process.
 
 Measured, per scene (the grown D = 150 production scene GROWN_D150 and the packed P = 1,
 D = 150 scene of bench_sim.py): for each configuration (CONFIGS) a fresh process restores
@@ -19,16 +18,16 @@ minutes). Per configuration: the fastest block, the median block, the speedup ov
 the force evaluations that took more than SLOW_FACTOR x the median call (their number and
 their excess time as a share of all force-evaluation time).
 
-Outcome (results/wait_policy.md; four runs): ACTIVE was not slower in any run and faster in
-seven of eight comparisons (packed scene 1.24-1.34x against 1.10-1.22x, grown 1.65-1.89x
-against 1.60-1.68x, median of rounds): ``microdomains simulate`` sets it for runs on >= 2 threads
-(``microdomains._jit.configure_threads``). It does not remove the stalls (their number, 5-14 %
-of the calls, and their share of the time stay), nor does binding the threads to cores. The
-stalls follow rkc1's spectral refresh (the serial Lanczos estimate every 10 steps): about half
-of the 20 calls after it stall, 1-3 % of the later ones. The mechanism is open: the guest
-reports no steal time and no CPU quota, and two one-thread processes at once lose nothing
-like it (throughput.py). A first in-process comparison had overstated ACTIVE: the
-spinning worker slowed the one-thread blocks beside it, hence one process per configuration.
+Outcome (results/wait_policy.md; runs 1-4 before, run 5 after the fix): the stalls (5-13 % of
+the calls, 41-54 % of the 20 after each of rkc1's spectral refreshes) came from
+``np.linalg.norm`` in ``spectral_estimate``: the BLAS call woke OpenBLAS's threads, whose
+spinning competed with numba's worker (``OPENBLAS_NUM_THREADS=1`` removed them). With a serial
+reduction there (integrators.py) 1-2 % of the calls stall and two-thread steps run 1.73-1.78x
+one thread (grown scene), 1.53-1.62x (packed). ACTIVE was never slower and faster in nine of
+ten comparisons: ``microdomains simulate`` sets it for runs on >= 2 threads
+(``microdomains._jit.configure_threads``). Binding gave nothing consistent. A first in-process
+comparison had overstated ACTIVE: the spinning worker slowed the one-thread blocks beside it,
+hence one process per configuration.
 
 Usage: python benchmarks/wait_policy.py [--rounds 3] [--table-only]. Writes
 benchmarks/results/wait_policy.md and .json; each run keeps the earlier runs' speedups
@@ -194,8 +193,13 @@ def measure(scene: Path, rounds: int) -> dict:
 
 def summary(data: dict) -> dict:
     """One run in a line per scene and configuration: the speedups over one thread."""
+    def stalls(r):  # share of stalled calls (over rounds), and among those after a refresh
+        share = float(np.mean(r["slow_calls"])) / r["calls"]
+        return [share, r.get("stall_rate_after_refresh", float("nan"))]
+
     return {"code_version": data["meta"]["code_version"],
-            "scenes": {scene: {r["config"]: [r["speedup_fastest"], r["speedup_per_round_median"]]
+            "scenes": {scene: {r["config"]: [r["speedup_fastest"], r["speedup_per_round_median"],
+                                             *stalls(r)]
                                for r in res["rows"]} for scene, res in data["scenes"].items()}}
 
 
@@ -248,7 +252,8 @@ def write(data: dict) -> None:
     runs = data.get("history", []) + [summary(data)]
     if len(runs) > 1:
         L += ["Every run so far (speedup over one thread: median of rounds, fastest / fastest in "
-              "brackets; each run its own ratios):", "",
+              "brackets; each run its own ratios; then the share of stalled calls and, where "
+              "measured, the share among the 20 calls after a spectral refresh):", "",
               "| scene | configuration | " + " | ".join(
                   f"run {k + 1} ({r['code_version']})" for k, r in enumerate(runs)) + " |",
               "|---|---|" + "---|" * len(runs)]
@@ -257,7 +262,13 @@ def write(data: dict) -> None:
                 cells = []
                 for r in runs:
                     v = r["scenes"].get(scene, {}).get(config)
-                    cells.append(f"{v[1]:.2f}x ({v[0]:.2f}x)" if v else "-")
+                    if not v:
+                        cells.append("-")
+                        continue
+                    stall = (f"; stalled {v[2]:.0%}" + ("" if len(v) < 4 or v[3] != v[3] else
+                                                         f", after a refresh {v[3]:.0%}")
+                             if len(v) > 2 else "")
+                    cells.append(f"{v[1]:.2f}x ({v[0]:.2f}x){stall}")
                 L.append(f"| {scene} | {config} | " + " | ".join(cells) + " |")
         L.append("")
     with atomic_path(RESULTS / "wait_policy.json") as p:

@@ -24,7 +24,7 @@ simulation:
   snapshot_every: 0.5
   checkpoint_minutes: 5.0
   # one thread per cell: the grid has hundreds of independent cells, and two cells at once on
-  # two cores give 1.9-2.1x the throughput of one, against 1.5-1.7x for one cell on two
+  # two cores give 2.01-2.03x the throughput of one, against 1.86-1.89x for one cell on two
   # threads (benchmarks/results/throughput.md). To rerun a single cell faster, set 2 here.
   threads: 1
 figures:

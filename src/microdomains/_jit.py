@@ -65,13 +65,13 @@ CACHE_DIR = _set_cache_dir()
 JIT_OPTIONS: dict = {"cache": True, "nogil": True, "fastmath": False, "error_model": "numpy"}
 
 #: OpenMP wait policy of a run on >= 2 threads (unless OMP_WAIT_POLICY is set). Measured on
-#: this kind of machine (benchmarks/results/wait_policy.md, four runs of three rounds, one
-#: process per setting): two-thread D = 150 steps 1.24-1.34x one thread with it against
-#: 1.10-1.22x without (packed scene), 1.65-1.89x against 1.60-1.68x (grown scene): faster
-#: in seven of eight comparisons, never slower (the worker does not sleep between the two
-#: parallel regions of every force evaluation); the stalls of the second thread stay. Not
-#: for one thread: an idle worker spinning would take the core of a second one-thread cell
-#: (the paper config runs two at once; a one-thread run never starts the worker)
+#: this kind of machine (benchmarks/results/wait_policy.md, five runs of three rounds, one
+#: process per setting): never slower than the default, faster in nine of ten comparisons
+#: (two-thread D = 150 steps after the BLAS fix of spectral_estimate: 1.78x one thread
+#: against 1.73x, packed scene 1.62x against 1.53x): the worker does not sleep between the
+#: two parallel regions of every force evaluation. Not for one thread: an idle worker
+#: spinning would take the core of a second one-thread cell (the paper config runs two at
+#: once; a one-thread run never starts the worker)
 MULTI_THREAD_WAIT_POLICY = "ACTIVE"
 
 
