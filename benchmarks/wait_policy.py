@@ -21,7 +21,7 @@ their excess time as a share of all force-evaluation time).
 Outcome (results/wait_policy.md; runs 1-4 before, run 5 after the fix): the stalls (5-13 % of
 the calls, 41-54 % of the 20 after each of rkc1's spectral refreshes) came from
 ``np.linalg.norm`` in ``spectral_estimate``: the BLAS call woke OpenBLAS's threads, whose
-spinning competed with numba's worker (``OPENBLAS_NUM_THREADS=1`` removed them). With a serial
+spinning competed with numba's worker. With a serial
 reduction there (integrators.py) 1-2 % of the calls stall and two-thread steps run 1.73-1.78x
 one thread (grown scene), 1.53-1.62x (packed). ACTIVE was never slower and faster in nine of
 ten comparisons: ``microdomains simulate`` sets it for runs on >= 2 threads
