@@ -383,10 +383,10 @@ def se_inflation(values: np.ndarray, se: np.ndarray, min_dof: int | None = None
     A group (a grid cell, or a cell and a p(s) bin) counts with the replicates that have a
     finite value and a finite se, when there are at least two and their mean square se is
     > 0 (a p(s) bin that is empty in one replicate has p = 0 with se = 0 there: a real value,
-    kept). Each group's ratio
-    s^2 / <se^2> is scale-free (cells with large values do not dominate); under the
-    hypothesis "the true error is factor x the stated one in every group" the ratio is
-    factor^2 chi^2_(n-1) / (n - 1), so the dof-weighted mean estimates factor^2 without bias.
+    kept). Each group's ratio s^2 / <se^2> is scale-free (cells with large values do not
+    dominate); under the hypothesis "the true error is factor x the stated one in every
+    group" the ratio is factor^2 chi^2_(n-1) / (n - 1), so the dof-weighted mean estimates
+    factor^2 without bias.
     No usable group: factor NaN, applied 1. ``min_dof`` defaults to
     :data:`SE_INFLATION_MIN_DOF` (read at call time).
     """
