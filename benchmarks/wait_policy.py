@@ -82,14 +82,13 @@ def child(scene: Path, threads: int) -> dict:
     """One configuration in this process: time BLOCKS blocks of STEPS steps (see module)."""
     import numba
 
+    import microdomains.sim.integrators as integ_mod
     import microdomains.sim.system as system_mod
 
     numba.set_num_threads(threads)
     run = restored_run(production_params(1.0, 150.0), scene)
     run.advance(run.state.t, 1e9, max_steps=WARMUP_STEPS)
     start = copy.deepcopy(run)
-    import microdomains.sim.integrators as integ_mod
-
     calls: list[float] = []
     # (call index within its step, list rebuilt before it, calls since the last spectral
     # refresh of rkc1: the Lanczos estimate every RHO_REFRESH_STEPS steps)
