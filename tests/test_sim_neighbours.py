@@ -128,6 +128,23 @@ def test_twins_keep_list_complete_and_forces_equal_brute_force(P):
         np.testing.assert_allclose(g, r, rtol=1e-9, atol=1e-11 * scale)
 
 
+def test_can_divide_matches_isin_reference_on_random_twin_maps():
+    rng = np.random.default_rng(8)
+    x, y, theta, length, alive = dense_scene(2, n=120)
+    for trial in range(40):
+        nl = NeighbourList(W, 0.4 * W)
+        nl.build(x, y, length, alive)
+        n = len(x)
+        parents = rng.choice(n, size=rng.integers(0, 6), replace=False)
+        children = rng.choice(n, size=len(parents), replace=False)
+        nl.twin[:] = -1
+        nl.twin[parents] = children
+        slots = rng.choice(n + 3, size=rng.integers(0, 8), replace=False)
+        ref = not (np.any(slots >= n) or np.any(nl.twin[slots[slots < n]] >= 0)
+                   or np.any(np.isin(slots, nl.twin)))
+        assert nl.can_divide(slots) == ref, trial
+
+
 def test_forces_bitwise_independent_of_thread_count():
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("needs 2 numba threads")

@@ -101,6 +101,77 @@ def test_division_noise_rotates_daughters_and_draws_new_growth_rates():
     assert np.all(np.abs(s.growth_rate - 1.0) <= 0.2)
 
 
+def _numpy_divide(run, t):
+    """The division as numpy expressions (the implementation before the kernel): the
+    brute-force reference of ``_Run.divide``."""
+    s, p = run.state, run.params
+    idx = np.flatnonzero((s.alive == 1) & (s.length >= p.division_length))
+    idx = idx[np.argsort(s.id[idx], kind="stable")]
+    m = len(idx)
+    g = run.rng.uniform(1.0 - p.sigma_g, 1.0 + p.sigma_g, size=(m, 2))
+    eta = run.rng.normal(0.0, p.sigma_theta, size=(m, 2))
+    L, th, cx, cy = (s.length[idx].copy(), s.theta[idx].copy(), s.x[idx].copy(),
+                     s.y[idx].copy())
+    parent = s.id[idx].copy()
+    qx, qy = 0.25 * L * np.cos(th), 0.25 * L * np.sin(th)
+    ids = s.next_id + 2 * np.arange(m, dtype=np.int64)
+    s.next_id += 2 * m
+    s.add_agents(x=cx + qx, y=cy + qy, theta=th + eta[:, 1], length=0.5 * L,
+                 growth_rate=g[:, 1], birth_time=np.full(m, t), id=ids + 1, parent_id=parent)
+    s.x[idx], s.y[idx], s.theta[idx], s.length[idx] = cx - qx, cy - qy, th + eta[:, 0], 0.5 * L
+    s.growth_rate[idx], s.birth_time[idx], s.id[idx], s.parent_id[idx] = g[:, 0], t, ids, parent
+
+
+def test_division_kernel_matches_numpy_reference_with_many_parents_and_tombstones():
+    p = Params(P=1.0, a_d=4.0, domain=80.0, seed=11, sigma_theta=0.05)
+    rng = np.random.default_rng(4)
+    n = 200
+    st = State()
+    st.add_agents(x=rng.uniform(-30, 30, n), y=rng.uniform(-30, 30, n),
+                  theta=rng.uniform(-7, 7, n),
+                  length=p.division_length * rng.uniform(0.7, 1.1, n),
+                  growth_rate=rng.uniform(0.8, 1.2, n), birth_time=rng.uniform(0, 1, n),
+                  id=rng.permutation(n) * 3, parent_id=np.full(n, -1))
+    st.next_id = 3 * n
+    st.alive[rng.random(n) < 0.1] = 0  # tombstones never divide
+    runs = [_Run.from_state(p, _copy_state(st), 0.3 * p.width) for _ in range(2)]
+    runs[0].divide(t=1.25)
+    _numpy_divide(runs[1], 1.25)
+    a, b = runs[0].state, runs[1].state
+    assert a.n == b.n > n and a.next_id == b.next_id
+    for k in ("id", "parent_id", "alive", "birth_time", "growth_rate", "length", "theta"):
+        np.testing.assert_array_equal(getattr(a, k), getattr(b, k), err_msg=k)
+    # positions: numpy's and the kernel's cos/sin may differ in the last bit
+    np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(a.y, b.y, rtol=0, atol=1e-13)
+    assert runs[0].rng.bit_generator.state == runs[1].rng.bit_generator.state
+
+
+def _copy_state(st):
+    return State.from_arrays(st.to_arrays())
+
+
+def test_state_views_follow_resizes_copies_and_pickles():
+    import copy
+    import pickle
+
+    st = State(capacity=2)
+    st.add_agents(x=np.arange(3.0), y=np.zeros(3), theta=np.zeros(3), length=np.ones(3),
+                  growth_rate=np.ones(3), birth_time=np.zeros(3), id=np.arange(3),
+                  parent_id=np.full(3, -1))
+    assert st.capacity >= 3 and st.x.shape == (3,) and np.shares_memory(st.x, st._buf["x"])
+    st.append(40)  # reallocates the buffers
+    assert st.x.shape == (43,) and np.shares_memory(st.x, st._buf["x"])
+    st.permute(np.array([2, 0]))
+    assert st.x.tolist() == [2.0, 0.0] and st.alive.tolist() == [1, 1]
+    for other in (copy.deepcopy(st), pickle.loads(pickle.dumps(st))):
+        assert np.shares_memory(other.x, other._buf["x"])
+        assert not np.shares_memory(other.x, st.x)
+        other.x[0] = -1.0
+        other.append(1)
+        assert other.x.tolist() == [-1.0, 0.0, 0.0] and st.x.tolist() == [2.0, 0.0]
+
+
 def _two_agents(P, kappa, a, b):
     p = Params(P=P, a_d=4.0, domain=100.0, kappa=kappa, E=1.0e4, integrator="euler", dt=1e-6)
     st = State()

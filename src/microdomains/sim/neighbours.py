@@ -207,6 +207,22 @@ def _max_excursion(x, y, length, alive, ref_x, ref_y, ref_r, w):
     return worst
 
 
+@njit
+def _can_divide(slots, twin):
+    """No slot is out of range, has a twin, or is one (one O(n) pass: ``np.isin`` sorted
+    the twin array at every division event)."""
+    n = len(twin)
+    is_twin = np.zeros(n, np.bool_)
+    for p in range(n):
+        if twin[p] >= 0:
+            is_twin[twin[p]] = True
+    for k in range(len(slots)):
+        i = slots[k]
+        if i < 0 or i >= n or twin[i] >= 0 or is_twin[i]:
+            return False
+    return True
+
+
 class NeighbourList:
     """Verlet half list with skin and displacement rebuild criterion (see module docstring).
 
@@ -283,10 +299,9 @@ class NeighbourList:
     def can_divide(self, slots: np.ndarray) -> bool:
         """Whether the agents in ``slots`` may divide without a rebuild (none is a twin or
         has one already)."""
-        slots = np.asarray(slots, dtype=np.int64)
-        if not self.built or np.any(slots >= len(self.twin)):
+        if not self.built:
             return False
-        return not (np.any(self.twin[slots] >= 0) or np.any(np.isin(slots, self.twin)))
+        return bool(_can_divide(np.asarray(slots, dtype=np.int64), self.twin))
 
     def add_twins(self, parents: np.ndarray, children: np.ndarray) -> None:
         """Register newborn ``children`` (new slots, appended in order) as twins of

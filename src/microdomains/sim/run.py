@@ -73,6 +73,61 @@ def _grow_and_flag(length, growth_rate, x, y, alive, h, l_div, r2_out):
     return n_div, n_out
 
 
+@njit
+def _dividing_slots(alive, length, ident, l_div):
+    """Slots of the alive agents with ``length >= l_div``, in increasing id order."""
+    m = 0
+    for i in range(len(length)):
+        if alive[i] and length[i] >= l_div:
+            m += 1
+    idx = np.empty(m, np.int64)
+    m = 0
+    for i in range(len(length)):
+        if alive[i] and length[i] >= l_div:
+            idx[m] = i
+            m += 1
+    keys = np.empty(m, np.int64)
+    for k in range(m):
+        keys[k] = ident[idx[k]]
+    return idx[np.argsort(keys, kind="mergesort")]
+
+
+@njit
+def _split(parents, children, g, eta, t, first_id, x, y, theta, length, growth_rate,
+           birth_time, ident, parent_id, alive):
+    """Divide agent ``parents[k]`` into itself and the new slot ``children[k]``: daughters
+    of length L/2 at r -+ (L/4) u, angles theta + eta[k], growth rates g[k], birth time t,
+    ids first_id + 2k (the parent's slot) and first_id + 2k + 1 (the new slot), both with
+    the parent's id as parent id."""
+    for k in range(len(parents)):
+        i = parents[k]
+        c = children[k]
+        half = 0.5 * length[i]
+        th = theta[i]
+        qx = 0.25 * length[i] * math.cos(th)
+        qy = 0.25 * length[i] * math.sin(th)
+        cx = x[i]
+        cy = y[i]
+        parent = ident[i]
+        x[c] = cx + qx
+        y[c] = cy + qy
+        theta[c] = th + eta[k, 1]
+        length[c] = half
+        growth_rate[c] = g[k, 1]
+        birth_time[c] = t
+        ident[c] = first_id + 2 * k + 1
+        parent_id[c] = parent
+        alive[c] = 1
+        x[i] = cx - qx
+        y[i] = cy - qy
+        theta[i] = th + eta[k, 0]
+        length[i] = half
+        growth_rate[i] = g[k, 0]
+        birth_time[i] = t
+        ident[i] = first_id + 2 * k
+        parent_id[i] = parent
+
+
 def snapshot_times(t_end: float, every: float) -> np.ndarray:
     """0, Δ, 2Δ, ... <= t_end, plus t_end when it is off the grid; (n_frames,)."""
     k = math.floor(t_end / every * (1 + GRID_RTOL))
@@ -123,42 +178,27 @@ class _Run:
             self.divide(t_new)
 
     def divide(self, t: float) -> None:
+        """Divide every alive agent with ``L >= L_d`` (parents in id order; see the module
+        docstring). The random draws are numpy's (vectorised over the parents, the order
+        the checkpoints and the trajectory format fix); the bookkeeping is one serial
+        kernel pass (:func:`_split`), not ~30 numpy calls: at N ~ 10^3 a step divides
+        about one agent, and the numpy version cost 0.13 ms per step, ~10 % of a
+        two-thread step."""
         s = self.state
         p = self.params
         nl = self.system.nlist
-
-        def dividing():
-            idx = np.flatnonzero((s.alive == 1) & (s.length >= p.division_length))
-            return idx[np.argsort(s.id[idx], kind="stable")]
-
-        idx = dividing()
+        idx = _dividing_slots(s.alive, s.length, s.id, p.division_length)
         if not nl.can_divide(idx):
             self.system.refresh()
-            idx = dividing()
+            idx = _dividing_slots(s.alive, s.length, s.id, p.division_length)
         m = len(idx)
         g = self.rng.uniform(1.0 - p.sigma_g, 1.0 + p.sigma_g, size=(m, 2))
         eta = self.rng.normal(0.0, p.sigma_theta, size=(m, 2))
-        L = s.length[idx].copy()
-        th = s.theta[idx].copy()
-        cx = s.x[idx].copy()
-        cy = s.y[idx].copy()
-        parent = s.id[idx].copy()
-        qx = 0.25 * L * np.cos(th)
-        qy = 0.25 * L * np.sin(th)
-        ids = s.next_id + 2 * np.arange(m, dtype=np.int64)
+        first_id = s.next_id
         s.next_id += 2 * m
-        children = s.add_agents(
-            x=cx + qx, y=cy + qy, theta=th + eta[:, 1], length=0.5 * L, growth_rate=g[:, 1],
-            birth_time=np.full(m, t), id=ids + 1, parent_id=parent,
-        )
-        s.x[idx] = cx - qx
-        s.y[idx] = cy - qy
-        s.theta[idx] = th + eta[:, 0]
-        s.length[idx] = 0.5 * L
-        s.growth_rate[idx] = g[:, 0]
-        s.birth_time[idx] = t
-        s.id[idx] = ids
-        s.parent_id[idx] = parent
+        children = s.append(m)
+        _split(idx, children, g, eta, float(t), first_id, s.x, s.y, s.theta, s.length,
+               s.growth_rate, s.birth_time, s.id, s.parent_id, s.alive)
         nl.add_twins(idx, children)
         self.counters["divisions"] += m
 

@@ -37,15 +37,26 @@ class State:
         capacity = max(int(capacity), _MIN_CAPACITY)
         self._buf = {k: np.zeros(capacity, dtype=np.float64) for k in FLOAT_FIELDS}
         self._buf.update({k: np.zeros(capacity, dtype=np.int64) for k in INT_FIELDS})
-        self.n = 0
         self.next_id = 0
         self.t = 0.0
+        self._resize(0)
 
-    def __getattr__(self, name: str) -> np.ndarray:
-        buf = self.__dict__.get("_buf")
-        if buf is not None and name in buf:
-            return buf[name][: self.__dict__["n"]]
-        raise AttributeError(name)
+    def _resize(self, n: int) -> None:
+        """Set the number of slots and store the field views ``self.x = _buf['x'][:n]``, ...
+        as plain instance attributes (re-made whenever n or a buffer changes). A view
+        made by ``__getattr__`` on every access cost 1.7 us, ~40 accesses per step."""
+        self.n = n
+        for k, a in self._buf.items():
+            self.__dict__[k] = a[:n]
+
+    def __getstate__(self) -> dict:
+        """Copies and pickles hold the buffers, not the views (a deep copy of a view would
+        not alias the copied buffer)."""
+        return {k: v for k, v in self.__dict__.items() if k not in FIELDS}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._resize(state["n"])
 
     @property
     def capacity(self) -> int:
@@ -71,7 +82,7 @@ class State:
         idx = np.arange(self.n, new_n, dtype=np.int64)
         for a in self._buf.values():
             a[self.n : new_n] = 0
-        self.n = new_n
+        self._resize(new_n)
         return idx
 
     def add_agents(self, **values: np.ndarray) -> np.ndarray:
@@ -98,7 +109,7 @@ class State:
         m = len(order)
         for a in self._buf.values():
             a[:m] = a[: self.n][order]
-        self.n = m
+        self._resize(m)
 
     def frame(self) -> dict[str, np.ndarray]:
         """Alive agents sorted by id: arrays ``x, y, theta`` (wrapped to [-pi, pi)),

@@ -32,6 +32,8 @@ PARALLEL_MIN_AGENTS = 500
 
 @contextlib.contextmanager
 def _serial_if_small(n: int):
+    """Run the body on one thread when ``n < PARALLEL_MIN_AGENTS`` (callers on the hot path
+    test ``n`` first: entering a context manager costs ~2.5 us)."""
     if n >= PARALLEL_MIN_AGENTS:
         yield
         return
@@ -84,6 +86,9 @@ class System:
                 self.nlist.build(x, y, s.length, s.alive)
             # built on trial coordinates: keep the slot order (no relabel), twins dropped
         self.n_rhs += 1
+        if s.n >= PARALLEL_MIN_AGENTS:
+            return velocities(p.P, self.width, p.E, p.kappa, x, y, theta, s.length, s.alive,
+                              self.nlist, self._work, p.contact == "single_point")
         with _serial_if_small(s.n):
             return velocities(p.P, self.width, p.E, p.kappa, x, y, theta, s.length, s.alive,
                               self.nlist, self._work, p.contact == "single_point")
