@@ -130,10 +130,12 @@ def write_table(data: dict) -> None:
              "Step columns: the "
              "largest displacement (units of w) and rotation (rad) of any agent in one step, "
              "and the fraction of steps turning some agent by > 0.05 rad (Euler chatter / "
-             "instability; '-' = not recorded).", "",
+             "instability; '-' = not recorded). Wall times are of the code and thread count "
+             "of their row: rows of different code versions are not a speed comparison.", "",
              "| protocol | seed | D | E | integrator | dt | t_end | N | pair median "
-             "| agent median | pairs | max step / w | max step rad | steps > 0.05 rad | wall s |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| agent median | pairs | max step / w | max step rad | steps > 0.05 rad | wall s "
+             "| threads | code |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     w = math.sqrt(0.5)
     for r in data["runs"].values():
         if "step_steps" in r:
@@ -146,7 +148,8 @@ def write_table(data: dict) -> None:
                      f"{r.get('integrator', 'euler')} | {r.get('dt', 1e-4):g} | {r['t_end']:.2f} | "
                      f"{r['N_mean']:.0f} | {r['median_pair_overlap_over_w']:.4f} | "
                      f"{r['median_agent_overlap_over_w']:.4f} | {r['n_pairs']} | {st} | "
-                     f"{r['wall_s']:.0f} |")
+                     f"{r['wall_s']:.0f} | {r.get('threads', '-')} | "
+                     f"{r.get('code_version', '-')} |")
     (RESULTS / "calibrate_E.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 
