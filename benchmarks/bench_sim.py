@@ -286,6 +286,7 @@ def measure(run: _Run, threads: list[int], repeats: int, block_steps: int) -> li
             "speedup_rhs": rhs[threads[0]] / rhs[t],
             "speedup_step": step_rhs[threads[0]] / step_rhs[t],
             "machine_speedup": probe[threads[0]] / probe[t],
+            "probe_ms": probe[t] * 1e3,
             "pairs_per_agent": pairs,
             "rebuilds_per_100_steps": 100.0 * c["builds"] / c["steps"],
             "median_overlap_over_w": float(np.median(ov[ov > 0])) / run.params.width
@@ -299,6 +300,115 @@ def measure(run: _Run, threads: list[int], repeats: int, block_steps: int) -> li
     return rows
 
 
+#: per-run fields kept in the history of sim.json (one entry per run, all scenes)
+HISTORY_FIELDS = ("scene", "P", "domain", "N", "threads", "us_per_agent_rhs",
+                  "us_per_agent_rhs_in_step", "speedup_rhs", "speedup_step", "machine_speedup",
+                  "probe_ms")
+
+
+def _history(path: Path) -> list[dict]:
+    """Runs recorded so far: ``history`` of the existing sim.json, or its single run."""
+    if not path.exists():
+        return []
+    old = json.loads(path.read_text())
+    if "history" in old:
+        return old["history"]
+    return [_history_entry(old["meta"], old["rows"])]
+
+
+def _history_entry(meta: dict, rows: list[dict]) -> dict:
+    return {"code_version": meta["code_version"], "loadavg_start": meta.get("loadavg_start"),
+            "wall_s": meta.get("wall_s"),
+            "rows": [{k: r.get(k) for k in HISTORY_FIELDS} for r in rows]}
+
+
+def _history_lines(history: list[dict]) -> list[str]:
+    """One line per scene, one column per run: the 1 -> 2 thread speedups of the rhs and of
+    steps, and the one-thread us/agent-rhs (the machine's speed varies from run to run: each
+    run's ratios are measured within that run)."""
+    if not history:
+        return []
+    keys = []
+    for h in history:
+        for r in h["rows"]:
+            k = (r["scene"], r["P"], r["domain"])
+            if k not in keys:
+                keys.append(k)
+    head = " | ".join(f"run {i + 1} ({h['code_version']})" for i, h in enumerate(history))
+    lines = ["", "Every run so far (per scene: 2-thread speedup of the rhs / of steps, 'machine' "
+             "probe speedup, one-thread us/agent-rhs and, where recorded, the probe's one-thread "
+             "time, which tells how fast the host was; each run's ratios are measured in that "
+             "run, the absolute times also vary between runs with the host):", "",
+             f"| scene | P | D | {head} |", "|---|---|---|" + "---|" * len(history)]
+    for k in keys:
+        cells = []
+        for h in history:
+            by_t = {r["threads"]: r for r in h["rows"]
+                    if (r["scene"], r["P"], r["domain"]) == k}
+            if 1 not in by_t or len(by_t) < 2:
+                cells.append("-")
+                continue
+            two = by_t[max(by_t)]
+            probe = by_t[1].get("probe_ms")
+            cells.append(f"{two['speedup_rhs']:.2f} / {two['speedup_step']:.2f} "
+                         f"(machine {two['machine_speedup']:.2f}); "
+                         f"{by_t[1]['us_per_agent_rhs']:.2f} us"
+                         + (f" (probe {probe:.0f} ms)" if probe else ""))
+        lines.append(f"| {k[0]} | {k[1]:g} | {k[2]:g} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def write_results(meta: dict, rows: list[dict], append: bool = True) -> None:
+    """sim.json (this run + the history of all runs) and sim.md (this run's table and the
+    speedups of every run). ``append=False`` re-renders the stored run."""
+    path = RESULTS / "sim.json"
+    history = _history(path)
+    if append:
+        history.append(_history_entry(meta, rows))
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"meta": meta, "rows": rows, "history": history}, indent=1))
+    la0 = " / ".join(f"{v:.2f}" for v in meta["loadavg_start"])
+    la1 = " / ".join(f"{v:.2f}" for v in meta["loadavg_end"])
+    lines = [
+        "# Simulator benchmark (bench_sim.py)", "",
+        f"code {meta['code_version']}; production setting: {INTEGRATOR} dt = {DT:g}, a_d = 4, "
+        "E = 1.3e4 at D = 40 and 1.8e5 at D = 150 (median central overlap ~5 % of w in grown "
+        "colonies); packed scenes are relaxed disks with less overlap. Targets (issue 4) are "
+        "per agent per **rhs evaluation** (one force evaluation; an rkc1 step makes "
+        "'rhs/step' of them): <= 0.5 us at P = 1, <= 1.5 us at other P, 2 threads >= 1.7x one, "
+        "<= 1 kB/agent. 'rhs' = System.rhs as an rkc stage calls it; 'in step' = step time / "
+        "rhs evaluations (integrator, spectral bound, events included; blocks compared per "
+        "evaluation, us/agent-step = that x the mean rhs/step; every step block starts from "
+        "the same state, so both thread counts do the same work, and their final states were "
+        f"bit-identical in {sum(r['steps_identical_across_threads'] for r in rows)} of "
+        f"{len(rows)} rows). 'machine' = the 1 -> 2 thread "
+        "speedup of a pure-arithmetic probe kernel timed right before each rhs block (what "
+        "the shared vCPUs gave at that moment; 2.0 on an idle host). CellModeller: 17 ms "
+        "wall per cell-generation at N ~ 6e3 (2 cores). "
+        f"Fastest of {meta['repeats']} blocks, 1 and 2 threads alternating; load average "
+        "(1/5/15 min) "
+        f"{la0} at the start, {la1} at the end (2 cores; a load above ~0.2 means other jobs "
+        f"shared them: numbers are upper bounds). Wall time {meta['wall_s']:.0f} s.", "",
+        "| scene | P | D | E | N | threads | us/agent-rhs | speedup rhs | us/agent-step "
+        "| rhs/step | us/agent-rhs in step | speedup step | machine | pairs/agent "
+        "| rebuilds/100 steps | median overlap/w | bytes/agent | ms/cell-generation | load |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['scene']} | {r['P']:g} | {r['domain']:g} | {r['E']:.3g} | {r['N']} | "
+            f"{r['threads']} | {r['us_per_agent_rhs']:.2f} | {r['speedup_rhs']:.2f} | "
+            f"{r['us_per_agent_step']:.2f} | {r['rhs_per_step']:.1f} | "
+            f"{r['us_per_agent_rhs_in_step']:.2f} | {r['speedup_step']:.2f} | "
+            f"{r['machine_speedup']:.2f} | "
+            f"{r['pairs_per_agent']:.1f} | {r['rebuilds_per_100_steps']:.1f} | "
+            f"{r['median_overlap_over_w']:.3f} | {r['bytes_per_agent']:.0f} | "
+            f"{r['ms_per_cell_generation']:.1f} | {r['load_1min']:.1f} |")
+    lines += _history_lines(history)
+    (RESULTS / "sim.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true",
@@ -310,7 +420,15 @@ def main(argv=None) -> int:
     ap.add_argument("--prep-threads", type=int, default=None,
                     help="threads for growing/relaxing scenes (default: all; the scenes "
                          "do not depend on it)")
+    ap.add_argument("--table-only", action="store_true",
+                    help="rewrite sim.md from sim.json (no measurement)")
+    ap.add_argument("--merge", type=Path, default=None,
+                    help="append the run stored in another sim.json to the history")
     args = ap.parse_args(argv)
+    if args.table_only or args.merge:
+        src = json.loads((args.merge or RESULTS / "sim.json").read_text())
+        write_results(src["meta"], src["rows"], append=args.merge is not None)
+        return 0
     wall0 = time.perf_counter()
     uptime0 = os.getloadavg()
     Ps = [1.0] if args.quick else args.P
@@ -354,46 +472,7 @@ def main(argv=None) -> int:
             "loadavg_start": uptime0, "loadavg_end": os.getloadavg(),
             "wall_s": time.perf_counter() - wall0,
             "note": "shared machine when the load average exceeds 0: figures are upper bounds"}
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "sim.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
-    la0 = " / ".join(f"{v:.2f}" for v in uptime0)
-    la1 = " / ".join(f"{v:.2f}" for v in meta["loadavg_end"])
-    lines = [
-        "# Simulator benchmark (bench_sim.py)", "",
-        f"code {meta['code_version']}; production setting: {INTEGRATOR} dt = {DT:g}, a_d = 4, "
-        "E = 1.3e4 at D = 40 and 1.8e5 at D = 150 (median central overlap ~5 % of w in grown "
-        "colonies); packed scenes are relaxed disks with less overlap. Targets (issue 4) are "
-        "per agent per **rhs evaluation** (one force evaluation; an rkc1 step makes "
-        "'rhs/step' of them): <= 0.5 us at P = 1, <= 1.5 us at other P, 2 threads >= 1.7x one, "
-        "<= 1 kB/agent. 'rhs' = System.rhs as an rkc stage calls it; 'in step' = step time / "
-        "rhs evaluations (integrator, spectral bound, events included; blocks compared per "
-        "evaluation, us/agent-step = that x the mean rhs/step; every step block starts from "
-        "the same state, so both thread counts do the same work, and their final states were "
-        f"bit-identical in {sum(r['steps_identical_across_threads'] for r in rows)} of "
-        f"{len(rows)} rows). 'machine' = the 1 -> 2 thread "
-        "speedup of a pure-arithmetic probe kernel timed right before each rhs block (what "
-        "the shared vCPUs gave at that moment; 2.0 on an idle host). CellModeller: 17 ms "
-        "wall per cell-generation at N ~ 6e3 (2 cores). "
-        f"Fastest of {repeats} blocks, 1 and 2 threads alternating; load average (1/5/15 min) "
-        f"{la0} at the start, {la1} at the end (2 cores; a load above ~0.2 means other jobs "
-        f"shared them: numbers are upper bounds). Wall time {meta['wall_s']:.0f} s.", "",
-        "| scene | P | D | E | N | threads | us/agent-rhs | speedup rhs | us/agent-step "
-        "| rhs/step | us/agent-rhs in step | speedup step | machine | pairs/agent "
-        "| rebuilds/100 steps | median overlap/w | bytes/agent | ms/cell-generation | load |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for r in rows:
-        lines.append(
-            f"| {r['scene']} | {r['P']:g} | {r['domain']:g} | {r['E']:.3g} | {r['N']} | "
-            f"{r['threads']} | {r['us_per_agent_rhs']:.2f} | {r['speedup_rhs']:.2f} | "
-            f"{r['us_per_agent_step']:.2f} | {r['rhs_per_step']:.1f} | "
-            f"{r['us_per_agent_rhs_in_step']:.2f} | {r['speedup_step']:.2f} | "
-            f"{r['machine_speedup']:.2f} | "
-            f"{r['pairs_per_agent']:.1f} | {r['rebuilds_per_100_steps']:.1f} | "
-            f"{r['median_overlap_over_w']:.3f} | {r['bytes_per_agent']:.0f} | "
-            f"{r['ms_per_cell_generation']:.1f} | {r['load_1min']:.1f} |")
-    (RESULTS / "sim.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_results(meta, rows)
     return 0
 
 
