@@ -56,7 +56,7 @@ import numba
 import numpy as np
 
 from microdomains.provenance import code_version
-from microdomains.sim import Params
+from microdomains.sim import Params, integrators
 from microdomains.sim.run import _Run
 from microdomains.sim.state import State
 
@@ -207,6 +207,39 @@ def _interleaved(fn, threads: list[int], repeats: int,
     return best if probe is None else (best, pbest)
 
 
+def step_breakdown(run: _Run, steps: int) -> dict[str, float]:
+    """Shares of one block of production steps' wall time (current thread count): force
+    evaluations (``System.rhs``, including list rebuilds at trial coordinates), rkc1's
+    spectral estimate (serial), the events between steps (growth, removal, division;
+    serial) and the rest (integrator passes, list checks and rebuilds between steps,
+    Python). The force evaluations are the parallel part, so on one thread
+    1 / (1 - rhs + rhs / s) bounds the two-thread step speedup for an rhs speedup s."""
+    acc = dict.fromkeys(("rhs", "spectral", "events"), 0.0)
+
+    def timed(key, fn):
+        def wrapper(*a, **k):
+            t0 = time.perf_counter()
+            try:
+                return fn(*a, **k)
+            finally:
+                acc[key] += time.perf_counter() - t0
+        return wrapper
+
+    run.system.rhs = timed("rhs", run.system.rhs)
+    run.events = timed("events", run.events)
+    original = integrators.spectral_estimate
+    integrators.spectral_estimate = timed("spectral", original)
+    try:
+        t0 = time.perf_counter()
+        run.advance(run.state.t, 1e9, max_steps=steps)
+        total = time.perf_counter() - t0
+    finally:
+        integrators.spectral_estimate = original
+    out = {k: v / total for k, v in acc.items()}
+    out["other"] = 1.0 - sum(out.values())
+    return out
+
+
 def measure(run: _Run, threads: list[int], repeats: int, block_steps: int) -> list[dict]:
     """Time the rhs and production steps of ``run`` on each thread count (see module
     docstring); one row per thread count."""
@@ -263,6 +296,10 @@ def measure(run: _Run, threads: list[int], repeats: int, block_steps: int) -> li
 
     step_rhs = _interleaved(step_block, threads, repeats)
     identical = all(np.array_equal(ends[threads[0]], ends[t]) for t in threads)
+    shares = {}
+    for t in threads:
+        numba.set_num_threads(t)
+        shares[t] = step_breakdown(copy.deepcopy(start), block_steps)
     # ---- memory: persistent arrays + the peak of the temporaries of one step ---------------
     tracemalloc.start()
     run.advance(s.t, 1e9, max_steps=1)
@@ -296,6 +333,7 @@ def measure(run: _Run, threads: list[int], repeats: int, block_steps: int) -> li
             "load_1min": load0,
             "t": s.t,
             "steps_identical_across_threads": identical,
+            **{f"share_{k}": v for k, v in shares[t].items()},
         })
     return rows
 
@@ -388,13 +426,30 @@ def write_results(meta: dict, rows: list[dict], append: bool = True) -> None:
         f"Fastest of {meta['repeats']} blocks, 1 and 2 threads alternating; load average "
         "(1/5/15 min) "
         f"{la0} at the start, {la1} at the end (2 cores; a load above ~0.2 means other jobs "
-        f"shared them: numbers are upper bounds). Wall time {meta['wall_s']:.0f} s.", "",
+        f"shared them: numbers are upper bounds). Wall time {meta['wall_s']:.0f} s. "
+        "'step shares': where one more step block's wall time went (step_breakdown: force "
+        "evaluations, the serial spectral estimate, the serial events, the rest); 'step "
+        "speedup bound': Amdahl's bound on the step speedup from the one-thread rhs share and "
+        "the measured rhs speedup (the serial parts as they are).", "",
         "| scene | P | D | E | N | threads | us/agent-rhs | speedup rhs | us/agent-step "
         "| rhs/step | us/agent-rhs in step | speedup step | machine | pairs/agent "
-        "| rebuilds/100 steps | median overlap/w | bytes/agent | ms/cell-generation | load |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "| rebuilds/100 steps | median overlap/w | bytes/agent | ms/cell-generation | load "
+        "| step shares rhs/spectral/events/other | step speedup bound |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
+    one = {(r["scene"], r["P"], r["domain"]): r for r in rows if r["threads"] == 1}
     for r in rows:
+        base = one.get((r["scene"], r["P"], r["domain"]))
+        if "share_rhs" in r:
+            sh = "/".join(f"{100 * r[f'share_{k}']:.0f}"
+                          for k in ("rhs", "spectral", "events", "other")) + " %"
+        else:
+            sh = "-"
+        if r["threads"] > 1 and base is not None and "share_rhs" in base:
+            f = base["share_rhs"]
+            bound = f"{1.0 / (1.0 - f + f / r['speedup_rhs']):.2f}"
+        else:
+            bound = "-"
         lines.append(
             f"| {r['scene']} | {r['P']:g} | {r['domain']:g} | {r['E']:.3g} | {r['N']} | "
             f"{r['threads']} | {r['us_per_agent_rhs']:.2f} | {r['speedup_rhs']:.2f} | "
@@ -403,7 +458,7 @@ def write_results(meta: dict, rows: list[dict], append: bool = True) -> None:
             f"{r['machine_speedup']:.2f} | "
             f"{r['pairs_per_agent']:.1f} | {r['rebuilds_per_100_steps']:.1f} | "
             f"{r['median_overlap_over_w']:.3f} | {r['bytes_per_agent']:.0f} | "
-            f"{r['ms_per_cell_generation']:.1f} | {r['load_1min']:.1f} |")
+            f"{r['ms_per_cell_generation']:.1f} | {r['load_1min']:.1f} | {sh} | {bound} |")
     lines += _history_lines(history)
     (RESULTS / "sim.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
