@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 import pytest
 
@@ -12,6 +13,8 @@ from microdomains.contact import contact_kernel
 from microdomains.sim import Params
 from microdomains.sim.forces import brute_force_velocities
 from microdomains.sim.integrators import (
+    _contact_scan,
+    _expand_pairs,
     _scan,
     contact_energy,
     make_integrator,
@@ -177,6 +180,86 @@ def test_contact_energy_matches_brute_force_pair_sum_and_its_gradient_is_the_for
         arr[k] += e
         assert abs(-(up - um) / (2 * e) - f[k]) < 1e-5 * max(abs(f[k]), 1e-3 * u)
     assert abs(fx[k]) + abs(fy[k]) > 0
+
+
+def _python_scan(p, st, pi, pj):
+    """Energy, Gershgorin rows and contact list of the pairs as a plain Python loop (the
+    reference of the parallel kernel; same floating-point operations, so the same bits)."""
+    w, E = p.width, p.E
+    sw = math.sqrt(w)
+    row = np.zeros(st.n)
+    energy, cidx, cval = 0.0, [], []
+    pts = np.empty((2, 2))
+
+    def mobility(i, nx, ny, lever):
+        ux, uy = math.cos(st.theta[i]), math.sin(st.theta[i])
+        area = st.length[i] * w
+        inv_j = 12.0 / (area * (st.length[i] * st.length[i] + w * w))
+        npar = nx * ux + ny * uy
+        return (npar * npar + (1.0 / p.kappa) * (1.0 - npar * npar)) / area + lever**2 * inv_j
+
+    for a, b in zip(pi.tolist(), pj.tolist(), strict=True):
+        if not (st.alive[a] and st.alive[b]):
+            continue
+        k, _, nx, ny, ov0, ov1 = contact_kernel(p.P, w, st.x[a], st.y[a], st.theta[a],
+                                                st.length[a], st.x[b], st.y[b], st.theta[b],
+                                                st.length[b], pts)
+        for c in range(k):
+            d = (ov0, ov1)[c]
+            if not d > 0.0:
+                continue
+            energy += 0.4 * E * sw * d * d * math.sqrt(d)
+            kc = 1.5 * E * sw * math.sqrt(d)
+            la = (pts[c, 0] - st.x[a]) * ny - (pts[c, 1] - st.y[a]) * nx
+            lb = (pts[c, 0] - st.x[b]) * ny - (pts[c, 1] - st.y[b]) * nx
+            mua, mub = mobility(a, nx, ny, la), mobility(b, nx, ny, lb)
+            cross = math.sqrt(mua * mub)
+            row[a] += kc * (mua + cross)
+            row[b] += kc * (mub + cross)
+            cidx.append((a, b))
+            cval.append((kc, nx, ny, la, lb))
+    return energy, row, np.array(cidx, np.int64).reshape(-1, 2), np.array(cval).reshape(-1, 5)
+
+
+@pytest.mark.parametrize("P", [0.0, 1.0, 2.0])
+def test_contact_scan_equals_python_reference_for_any_thread_and_task_count(P):
+    # a dense disk of ~800 agents (above PARALLEL_MIN_AGENTS) with tombstones and twins
+    rng = np.random.default_rng(int(10 * P) + 3)
+    n = 800
+    r = 14.0 * np.sqrt(rng.random(n))
+    phi = rng.uniform(0, 2 * np.pi, n)
+    agents = np.column_stack([r * np.cos(phi), r * np.sin(phi), rng.uniform(-4, 4, n),
+                              rng.uniform(L0, 2 * L0, n)])
+    p, st, sysm = _system(P, agents)
+    st.alive[rng.random(n) < 0.05] = 0
+    sysm.refresh()
+    nl = sysm.nlist
+    parents = np.flatnonzero(st.alive)[::37]
+    children = st.append(len(parents))
+    for k in ("x", "y", "theta", "length"):
+        getattr(st, k)[children] = getattr(st, k)[parents] + (0.01 if k != "length" else 0.0)
+    st.alive[children] = 1
+    nl.add_twins(parents, children)
+    pi, pj = _expand_pairs(nl.order, nl.start, nl.nbr, nl.twin)
+    u0, row0, cidx0, cval0 = _python_scan(p, st, pi, pj)
+    nc0 = len(cidx0)
+    assert nc0 > n  # a dense scene: most agents touch
+    args = (p.P, p.width, p.E, p.kappa, st.x, st.y, st.theta, st.length, st.alive, pi, pj)
+    for threads, tasks in ((1, 1), (2, 2), (2, 3), (1, 5)):
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+        try:
+            row = np.full(st.n, np.nan)
+            cidx = np.full((2 * len(pi), 2), -7, np.int64)
+            cval = np.full((2 * len(pi), 5), np.nan)
+            u, nc = _contact_scan(*args, row, cidx, cval, np.empty((2 * len(pi), 3)), tasks)
+        finally:
+            numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        assert (u, nc) == (u0, nc0), (threads, tasks)
+        assert np.array_equal(row, row0)
+        assert np.array_equal(cidx[:nc], cidx0) and np.array_equal(cval[:nc], cval0)
+    # and the wrapper the integrator calls
+    u, row, cidx, cval, nc = _scan(sysm)
+    assert (u, nc) == (u0, nc0) and np.array_equal(row, row0)
 
 
 def test_spectral_bound_bounds_the_largest_eigenvalue_of_the_linearisation():
