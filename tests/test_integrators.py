@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 import pytest
 
@@ -184,7 +183,7 @@ def test_contact_energy_matches_brute_force_pair_sum_and_its_gradient_is_the_for
 
 def _python_scan(p, st, pi, pj):
     """Energy, Gershgorin rows and contact list of the pairs as a plain Python loop (the
-    reference of the parallel kernel; same floating-point operations, so the same bits)."""
+    reference of the kernel; same floating-point operations, so the same bits)."""
     w, E = p.width, p.E
     sw = math.sqrt(w)
     row = np.zeros(st.n)
@@ -222,8 +221,8 @@ def _python_scan(p, st, pi, pj):
 
 
 @pytest.mark.parametrize("P", [0.0, 1.0, 2.0])
-def test_contact_scan_equals_python_reference_for_any_thread_and_task_count(P):
-    # a dense disk of ~800 agents (above PARALLEL_MIN_AGENTS) with tombstones and twins
+def test_contact_scan_equals_python_reference_with_tombstones_and_twins(P):
+    # a dense disk of ~800 agents with tombstones and twins
     rng = np.random.default_rng(int(10 * P) + 3)
     n = 800
     r = 14.0 * np.sqrt(rng.random(n))
@@ -244,19 +243,14 @@ def test_contact_scan_equals_python_reference_for_any_thread_and_task_count(P):
     u0, row0, cidx0, cval0 = _python_scan(p, st, pi, pj)
     nc0 = len(cidx0)
     assert nc0 > n  # a dense scene: most agents touch
-    args = (p.P, p.width, p.E, p.kappa, st.x, st.y, st.theta, st.length, st.alive, pi, pj)
-    for threads, tasks in ((1, 1), (2, 2), (2, 3), (1, 5)):
-        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-        try:
-            row = np.full(st.n, np.nan)
-            cidx = np.full((2 * len(pi), 2), -7, np.int64)
-            cval = np.full((2 * len(pi), 5), np.nan)
-            u, nc = _contact_scan(*args, row, cidx, cval, np.empty((2 * len(pi), 3)), tasks)
-        finally:
-            numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
-        assert (u, nc) == (u0, nc0), (threads, tasks)
-        assert np.array_equal(row, row0)
-        assert np.array_equal(cidx[:nc], cidx0) and np.array_equal(cval[:nc], cval0)
+    row = np.full(st.n, np.nan)
+    cidx = np.full((2 * len(pi), 2), -7, np.int64)
+    cval = np.full((2 * len(pi), 5), np.nan)
+    u, nc = _contact_scan(p.P, p.width, p.E, p.kappa, st.x, st.y, st.theta, st.length,
+                          st.alive, pi, pj, row, cidx, cval)
+    assert (u, nc) == (u0, nc0)
+    assert np.array_equal(row, row0)
+    assert np.array_equal(cidx[:nc], cidx0) and np.array_equal(cval[:nc], cval0)
     # and the wrapper the integrator calls
     u, row, cidx, cval, nc = _scan(sysm)
     assert (u, nc) == (u0, nc0) and np.array_equal(row, row0)

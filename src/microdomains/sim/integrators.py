@@ -24,14 +24,12 @@ from __future__ import annotations
 import math
 from typing import ClassVar
 
-import numba
 import numpy as np
 
-from .._jit import njit, njit_parallel, prange
+from .._jit import njit
 from ..contact import contact_kernel
 from .neighbours import boxes_overlap
 from .params import Params
-from .system import _serial_if_small
 
 #: relative slack when counting the remaining steps of a segment (absorbs round-off in t)
 STEP_COUNT_RTOL = 1e-9
@@ -240,54 +238,7 @@ def _mobility_along(nx, ny, cx, ux, uy, area, inv_kappa, inv_j):
 
 
 @njit
-def _scan_pair(P, w, E, inv_kappa, sw, a, b, x, y, theta, length, alive, q, pts, cidx,
-               cval, extra):
-    """The contacts of pair q = (a, b) into rows 2q, 2q + 1 of ``cidx, cval`` (the layout
-    of :func:`_contact_scan`) and ``extra`` = (energy term, row term of a, row term of b);
-    ``cidx[2q + c, 0] = -1`` where the pair has no c-th contact."""
-    cidx[2 * q, 0] = -1
-    cidx[2 * q + 1, 0] = -1
-    if not (alive[a] and alive[b]):
-        return
-    uax = math.cos(theta[a])
-    uay = math.sin(theta[a])
-    ubx = math.cos(theta[b])
-    uby = math.sin(theta[b])
-    if not boxes_overlap(x[b] - x[a], y[b] - y[a], uax, uay, length[a], ubx, uby,
-                         length[b], w):
-        return
-    k, _, nx, ny, ov0, ov1 = contact_kernel(P, w, x[a], y[a], theta[a], length[a],
-                                            x[b], y[b], theta[b], length[b], pts)
-    area_a = length[a] * w
-    area_b = length[b] * w
-    inv_ja = 12.0 / (area_a * (length[a] * length[a] + w * w))
-    inv_jb = 12.0 / (area_b * (length[b] * length[b] + w * w))
-    for c in range(k):
-        d = ov0 if c == 0 else ov1
-        if not d > 0.0:
-            continue
-        r = 2 * q + c
-        kc = 1.5 * E * sw * math.sqrt(d)
-        ca = (pts[c, 0] - x[a]) * ny - (pts[c, 1] - y[a]) * nx
-        cb = (pts[c, 0] - x[b]) * ny - (pts[c, 1] - y[b]) * nx
-        mua = _mobility_along(nx, ny, ca, uax, uay, area_a, inv_kappa, inv_ja)
-        mub = _mobility_along(nx, ny, cb, ubx, uby, area_b, inv_kappa, inv_jb)
-        cross = math.sqrt(mua * mub)
-        cidx[r, 0] = a
-        cidx[r, 1] = b
-        cval[r, 0] = kc
-        cval[r, 1] = nx
-        cval[r, 2] = ny
-        cval[r, 3] = ca
-        cval[r, 4] = cb
-        extra[r, 0] = 0.4 * E * sw * d * d * math.sqrt(d)
-        extra[r, 1] = kc * (mua + cross)
-        extra[r, 2] = kc * (mub + cross)
-
-
-@njit_parallel
-def _contact_scan(P, w, E, kappa, x, y, theta, length, alive, pi, pj, row, cidx, cval, extra,
-                  n_tasks):
+def _contact_scan(P, w, E, kappa, x, y, theta, length, alive, pi, pj, row, cidx, cval):
     """Overlap energy, block-Gershgorin row sums and the contact list of the linearisation.
 
     For every manifold point c of the pairs (pi[k], pj[k]) with overlap delta_c > 0:
@@ -298,40 +249,53 @@ def _contact_scan(P, w, E, kappa, x, y, theta, length, alive, pi, pj, row, cidx,
     Contact c is stored as cidx[c] = (a, b) and cval[c] = (k_c, n_x, n_y, lever_a, lever_b)
     with d delta_c = n.(dr_a - dr_b) + lever_a dtheta_a - lever_b dtheta_b (capacity: two
     rows per pair). Returns (U, number of contacts).
-
-    The contact kernels run in parallel: ``n_tasks`` equal ranges of pairs, each pair
-    writing only its own two rows (:func:`_scan_pair`; ``extra`` (2 m, 3) is scratch). One
-    serial pass in pair order then compacts the list in place and sums U and the row sums:
-    the same bits for any number of threads or tasks.
     """
-    inv_kappa = 1.0 / kappa
-    sw = math.sqrt(w)
-    m = len(pi)
-    for task in prange(n_tasks):
-        pts = np.empty((2, 2))
-        lo = task * m // n_tasks
-        hi = (task + 1) * m // n_tasks
-        for q in range(lo, hi):
-            _scan_pair(P, w, E, inv_kappa, sw, pi[q], pj[q], x, y, theta, length, alive, q,
-                       pts, cidx, cval, extra)
     for i in range(len(row)):
         row[i] = 0.0
+    pts = np.empty((2, 2))
+    inv_kappa = 1.0 / kappa
+    sw = math.sqrt(w)
     energy = 0.0
     nc = 0
-    for r in range(2 * m):
-        if cidx[r, 0] < 0:
+    for q in range(len(pi)):
+        a = pi[q]
+        b = pj[q]
+        if not (alive[a] and alive[b]):
             continue
-        a = cidx[r, 0]
-        b = cidx[r, 1]
-        energy += extra[r, 0]
-        row[a] += extra[r, 1]
-        row[b] += extra[r, 2]
-        if nc != r:
+        uax = math.cos(theta[a])
+        uay = math.sin(theta[a])
+        ubx = math.cos(theta[b])
+        uby = math.sin(theta[b])
+        if not boxes_overlap(x[b] - x[a], y[b] - y[a], uax, uay, length[a], ubx, uby,
+                             length[b], w):
+            continue
+        k, _, nx, ny, ov0, ov1 = contact_kernel(P, w, x[a], y[a], theta[a], length[a],
+                                                x[b], y[b], theta[b], length[b], pts)
+        area_a = length[a] * w
+        area_b = length[b] * w
+        inv_ja = 12.0 / (area_a * (length[a] * length[a] + w * w))
+        inv_jb = 12.0 / (area_b * (length[b] * length[b] + w * w))
+        for c in range(k):
+            d = ov0 if c == 0 else ov1
+            if not d > 0.0:
+                continue
+            energy += 0.4 * E * sw * d * d * math.sqrt(d)
+            kc = 1.5 * E * sw * math.sqrt(d)
+            ca = (pts[c, 0] - x[a]) * ny - (pts[c, 1] - y[a]) * nx
+            cb = (pts[c, 0] - x[b]) * ny - (pts[c, 1] - y[b]) * nx
+            mua = _mobility_along(nx, ny, ca, uax, uay, area_a, inv_kappa, inv_ja)
+            mub = _mobility_along(nx, ny, cb, ubx, uby, area_b, inv_kappa, inv_jb)
+            cross = math.sqrt(mua * mub)
+            row[a] += kc * (mua + cross)
+            row[b] += kc * (mub + cross)
             cidx[nc, 0] = a
             cidx[nc, 1] = b
-            for j in range(5):
-                cval[nc, j] = cval[r, j]
-        nc += 1
+            cval[nc, 0] = kc
+            cval[nc, 1] = nx
+            cval[nc, 2] = ny
+            cval[nc, 3] = ca
+            cval[nc, 4] = cb
+            nc += 1
     return energy, nc
 
 
@@ -436,8 +400,7 @@ def _lanczos(sm, cidx, cval, nc, v0, m, alpha, beta):
 
 def _scan(system) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, int]:
     """(U, row sums, contact index, contact values, number of contacts) for the current
-    state; the neighbour list must be valid (prepare()). The contact kernels run on numba's
-    threads (one below PARALLEL_MIN_AGENTS slots); the result does not depend on them."""
+    state; the neighbour list must be valid (prepare())."""
     s = system.state
     p = system.params
     nl = system.nlist
@@ -445,10 +408,8 @@ def _scan(system) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, int]:
     row = np.empty(s.n)
     cidx = np.empty((2 * len(pi), 2), np.int64)
     cval = np.empty((2 * len(pi), 5))
-    extra = np.empty((2 * len(pi), 3))
-    with _serial_if_small(s.n):
-        u, nc = _contact_scan(p.P, system.width, p.E, p.kappa, s.x, s.y, s.theta, s.length,
-                              s.alive, pi, pj, row, cidx, cval, extra, numba.get_num_threads())
+    u, nc = _contact_scan(p.P, system.width, p.E, p.kappa, s.x, s.y, s.theta, s.length,
+                          s.alive, pi, pj, row, cidx, cval)
     return float(u), row, cidx, cval, int(nc)
 
 
