@@ -341,7 +341,7 @@ def measure(run: _Run, threads: list[int], repeats: int, block_steps: int) -> li
 #: per-run fields kept in the history of sim.json (one entry per run, all scenes)
 HISTORY_FIELDS = ("scene", "P", "domain", "N", "threads", "us_per_agent_rhs",
                   "us_per_agent_rhs_in_step", "speedup_rhs", "speedup_step", "machine_speedup",
-                  "probe_ms")
+                  "probe_ms", "share_rhs", "share_spectral", "share_events", "share_other")
 
 
 def _history(path: Path) -> list[dict]:
@@ -375,7 +375,9 @@ def _history_lines(history: list[dict]) -> list[str]:
     head = " | ".join(f"run {i + 1} ({h['code_version']})" for i, h in enumerate(history))
     lines = ["", "Every run so far (per scene: 2-thread speedup of the rhs / of steps, 'machine' "
              "probe speedup, one-thread us/agent-rhs and, where recorded, the probe's one-thread "
-             "time, which tells how fast the host was; each run's ratios are measured in that "
+             "time, which tells how fast the host was, and the share of a one-thread step "
+             "outside the force evaluations (of it, the events); each run's ratios are "
+             "measured in that "
              "run, the absolute times also vary between runs with the host):", "",
              f"| scene | P | D | {head} |", "|---|---|---|" + "---|" * len(history)]
     for k in keys:
@@ -391,7 +393,10 @@ def _history_lines(history: list[dict]) -> list[str]:
             cells.append(f"{two['speedup_rhs']:.2f} / {two['speedup_step']:.2f} "
                          f"(machine {two['machine_speedup']:.2f}); "
                          f"{by_t[1]['us_per_agent_rhs']:.2f} us"
-                         + (f" (probe {probe:.0f} ms)" if probe else ""))
+                         + (f" (probe {probe:.0f} ms)" if probe else "")
+                         + (f"; serial {100 * (1 - by_t[1]['share_rhs']):.0f} % (events "
+                            f"{100 * by_t[1]['share_events']:.0f} %)"
+                            if by_t[1].get("share_rhs") is not None else ""))
         lines.append(f"| {k[0]} | {k[1]:g} | {k[2]:g} | " + " | ".join(cells) + " |")
     return lines
 
