@@ -12,6 +12,7 @@ from microdomains.contact import contact_kernel
 from microdomains.sim import Params
 from microdomains.sim.forces import brute_force_velocities
 from microdomains.sim.integrators import (
+    _axes,
     _contact_scan,
     _expand_pairs,
     _scan,
@@ -246,7 +247,9 @@ def test_contact_scan_equals_python_reference_with_tombstones_and_twins(P):
     row = np.full(st.n, np.nan)
     cidx = np.full((2 * len(pi), 2), -7, np.int64)
     cval = np.full((2 * len(pi), 5), np.nan)
-    u, nc = _contact_scan(p.P, p.width, p.E, p.kappa, st.x, st.y, st.theta, st.length,
+    ux, uy = np.empty(st.n), np.empty(st.n)
+    _axes(st.theta, ux, uy)
+    u, nc = _contact_scan(p.P, p.width, p.E, p.kappa, st.x, st.y, ux, uy, st.length,
                           st.alive, pi, pj, row, cidx, cval)
     assert (u, nc) == (u0, nc0)
     assert np.array_equal(row, row0)

@@ -27,7 +27,7 @@ from typing import ClassVar
 import numpy as np
 
 from .._jit import njit
-from ..contact import contact_kernel
+from ..contact import contact_kernel_uv
 from .neighbours import boxes_overlap
 from .params import Params
 
@@ -238,7 +238,16 @@ def _mobility_along(nx, ny, cx, ux, uy, area, inv_kappa, inv_j):
 
 
 @njit
-def _contact_scan(P, w, E, kappa, x, y, theta, length, alive, pi, pj, row, cidx, cval):
+def _axes(theta, ux, uy):
+    """ux, uy = cos(theta), sin(theta) per agent (the scan's trigonometry once per agent, not
+    four calls per pair; the same math.cos/sin, so the same bits)."""
+    for i in range(len(theta)):
+        ux[i] = math.cos(theta[i])
+        uy[i] = math.sin(theta[i])
+
+
+@njit
+def _contact_scan(P, w, E, kappa, x, y, ux, uy, length, alive, pi, pj, row, cidx, cval):
     """Overlap energy, block-Gershgorin row sums and the contact list of the linearisation.
 
     For every manifold point c of the pairs (pi[k], pj[k]) with overlap delta_c > 0:
@@ -262,15 +271,15 @@ def _contact_scan(P, w, E, kappa, x, y, theta, length, alive, pi, pj, row, cidx,
         b = pj[q]
         if not (alive[a] and alive[b]):
             continue
-        uax = math.cos(theta[a])
-        uay = math.sin(theta[a])
-        ubx = math.cos(theta[b])
-        uby = math.sin(theta[b])
+        uax = ux[a]
+        uay = uy[a]
+        ubx = ux[b]
+        uby = uy[b]
         if not boxes_overlap(x[b] - x[a], y[b] - y[a], uax, uay, length[a], ubx, uby,
                              length[b], w):
             continue
-        k, _, nx, ny, ov0, ov1 = contact_kernel(P, w, x[a], y[a], theta[a], length[a],
-                                                x[b], y[b], theta[b], length[b], pts)
+        k, _, nx, ny, ov0, ov1 = contact_kernel_uv(P, w, x[a], y[a], uax, uay, length[a],
+                                                   x[b], y[b], ubx, uby, length[b], pts)
         area_a = length[a] * w
         area_b = length[b] * w
         inv_ja = 12.0 / (area_a * (length[a] * length[a] + w * w))
@@ -408,7 +417,10 @@ def _scan(system) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, int]:
     row = np.empty(s.n)
     cidx = np.empty((2 * len(pi), 2), np.int64)
     cval = np.empty((2 * len(pi), 5))
-    u, nc = _contact_scan(p.P, system.width, p.E, p.kappa, s.x, s.y, s.theta, s.length,
+    ux = np.empty(s.n)
+    uy = np.empty(s.n)
+    _axes(s.theta, ux, uy)
+    u, nc = _contact_scan(p.P, system.width, p.E, p.kappa, s.x, s.y, ux, uy, s.length,
                           s.alive, pi, pj, row, cidx, cval)
     return float(u), row, cidx, cval, int(nc)
 
