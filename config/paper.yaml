@@ -24,8 +24,9 @@ simulation:
   snapshot_every: 0.5
   checkpoint_minutes: 5.0
   # one thread per cell: the grid has hundreds of independent cells, and two cells at once on
-  # two cores give 2.01-2.03x the throughput of one, against 1.86-1.89x for one cell on two
-  # threads (benchmarks/results/throughput.md). To rerun a single cell faster, set 2 here.
+  # two cores gave 2.01-2.03x the throughput of one, against 1.86-1.89x for one cell on two
+  # threads (throughput.py at 428b433); 1.95-2.05x against 2.00-2.01x at 5656a31 on another
+  # host (benchmarks/results/throughput.md). To rerun a single cell faster, set 2 here.
   threads: 1
 figures:
   fig1:

@@ -179,11 +179,10 @@ class _Run:
 
     def divide(self, t: float) -> None:
         """Divide every alive agent with ``L >= L_d`` (parents in id order; see the module
-        docstring). The random draws are numpy's (vectorised over the parents, the order
-        the checkpoints and the trajectory format fix); the bookkeeping is one serial
-        kernel pass (:func:`_split`), not ~30 numpy calls: at N ~ 10^3 a step divides
-        about one agent, and the numpy version cost 0.13 ms per step, ~10 % of a
-        two-thread step."""
+        docstring). The random draws are numpy's (vectorised over the parents, in the order
+        the module docstring fixes); the bookkeeping is one serial kernel pass
+        (:func:`_split`): with ~30 numpy calls per division event the events took 6-10 % of
+        a one-thread step at N ~ 10^3 (bench_sim.py step shares at fd67b9b), now 2-4 %."""
         s = self.state
         p = self.params
         nl = self.system.nlist

@@ -43,8 +43,8 @@ class State:
 
     def _resize(self, n: int) -> None:
         """Set the number of slots and store the field views ``self.x = _buf['x'][:n]``, ...
-        as plain instance attributes (re-made whenever n or a buffer changes). A view
-        made by ``__getattr__`` on every access cost 1.7 us, ~40 accesses per step."""
+        as plain instance attributes (re-made whenever n or a buffer changes), not views
+        made by ``__getattr__`` at every one of the ~40 accesses of a step."""
         self.n = n
         for k, a in self._buf.items():
             self.__dict__[k] = a[:n]

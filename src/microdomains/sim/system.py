@@ -33,7 +33,7 @@ PARALLEL_MIN_AGENTS = 500
 @contextlib.contextmanager
 def _serial_if_small(n: int):
     """Run the body on one thread when ``n < PARALLEL_MIN_AGENTS`` (callers on the hot path
-    test ``n`` first: entering a context manager costs ~2.5 us)."""
+    test ``n`` first and skip the context manager)."""
     if n >= PARALLEL_MIN_AGENTS:
         yield
         return
