@@ -78,7 +78,6 @@ class System:
         """Velocities ``(vx, vy, omega)`` and overlaps, (n,) each, views into scratch arrays
         (copy them if you need them after the next call)."""
         s = self.state
-        p = self.params
         if x is None:
             x, y, theta = s.x, s.y, s.theta
         elif not self.nlist.is_valid(x, y, s.length, s.alive):
@@ -87,8 +86,12 @@ class System:
             # built on trial coordinates: keep the slot order (no relabel), twins dropped
         self.n_rhs += 1
         if s.n >= PARALLEL_MIN_AGENTS:
-            return velocities(p.P, self.width, p.E, p.kappa, x, y, theta, s.length, s.alive,
-                              self.nlist, self._work, p.contact == "single_point")
+            return self._velocities(x, y, theta)
         with _serial_if_small(s.n):
-            return velocities(p.P, self.width, p.E, p.kappa, x, y, theta, s.length, s.alive,
-                              self.nlist, self._work, p.contact == "single_point")
+            return self._velocities(x, y, theta)
+
+    def _velocities(self, x: np.ndarray, y: np.ndarray, theta: np.ndarray):
+        s = self.state
+        p = self.params
+        return velocities(p.P, self.width, p.E, p.kappa, x, y, theta, s.length, s.alive,
+                          self.nlist, self._work, p.contact == "single_point")
