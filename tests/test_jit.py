@@ -52,3 +52,39 @@ def test_simulate_cli_records_the_wait_policy_it_ran_with(tmp_path, threads, pol
                     str(out), "--quiet"], check=True, env=env, capture_output=True)
     with xr.open_dataset(out) as ds:
         assert ds.attrs["omp_wait_policy"] == policy and ds.attrs["threads"] == threads
+
+
+def _package_dispatchers():
+    """Every numba dispatcher defined in a microdomains module (name, dispatcher)."""
+    import importlib
+    import pkgutil
+
+    import microdomains
+
+    found = {}
+    for info in pkgutil.walk_packages(microdomains.__path__, "microdomains."):
+        if info.name.startswith(("microdomains.figures", "microdomains.cli",
+                                 "microdomains.__main__")):
+            continue
+        module = importlib.import_module(info.name)
+        for name, obj in vars(module).items():
+            if isinstance(obj, numba.core.registry.CPUDispatcher) and (
+                    obj.py_func.__module__ == info.name):
+                found[f"{info.name}.{name}"] = obj
+    return found
+
+
+def test_every_compiled_kernel_is_saved_to_the_disk_cache():
+    # a kernel numba cannot cache (e.g. numba.get_num_threads() inside a jitted function:
+    # "uses dynamic globals") compiles again in every process: every workflow job and test
+    # process pays its cold compile. After a short simulation and its analysis, each kernel
+    # compiled in this process must have an index file in the cache.
+    from microdomains.sim import Params, simulate
+
+    ds = simulate(Params(P=1.0, a_d=4.0, domain=14.0, seed=2), t_end=4.5, snapshot_every=1.5)
+    assert int(ds["count"].values[-1]) > 10
+    compiled = {k: d for k, d in _package_dispatchers().items() if d.overloads}
+    assert len(compiled) > 10  # the simulator's kernels ran
+    missing = sorted(k for k, d in compiled.items()
+                     if not os.path.exists(d._cache._cache_file._index_path))
+    assert not missing, f"kernels numba did not cache: {missing}"

@@ -210,17 +210,16 @@ def _finish_columns(lo, hi, P, w, E, single, inv_kappa, x, y, theta, length, ali
 @njit_parallel
 def _velocities(P, w, E, single, kappa, x, y, theta, length, alive, order, start, nbr,
                 stripe_start, twin, absent, fx, fy, tq, ov, vx, vy, om, ux, uy, n_tasks):
-    """Two parallel regions of ``n_tasks`` tasks (one per thread; ``n_tasks <= 0``: numba's
-    current number of threads, read here rather than by the Python caller): phase 0
-    (initialise columns s, s + 1, then the pairs of even stripe s), phase 1 (the pairs of
-    odd stripe s, then finish columns s, s + 1, and column 0 after stripe 1).
+    """Two parallel regions of ``n_tasks`` tasks (one per thread): phase 0 (initialise
+    columns s, s + 1, then the pairs of even stripe s), phase 1 (the pairs of odd stripe s,
+    then finish columns s, s + 1, and column 0 after stripe 1). ``n_tasks`` comes from the
+    caller: ``numba.get_num_threads()`` inside the kernel would make it uncacheable (numba:
+    "uses dynamic globals"), one cold compile per process.
 
     Also the fastest kernel on one thread: numba compiles the body of a ``prange`` loop
     with non-aliasing arrays (``noalias``), which a plain ``njit`` function does not get
     (measured: the same stripe loops ~40 % slower in a serial ``njit`` kernel)."""
     n_stripes = len(stripe_start) - 1
-    if n_tasks <= 0:
-        n_tasks = numba.get_num_threads()
     ts0, st0 = _schedule(stripe_start, start, 0, n_tasks)
     ts1, st1 = _schedule(stripe_start, start, 1, n_tasks)
     inv_kappa = 1.0 / kappa
@@ -278,7 +277,7 @@ def velocities(P: float, w: float, E: float, kappa: float, x: np.ndarray, y: np.
     _velocities(P, w, E, bool(single_point), kappa, x, y, theta, length, alive, nlist.order,
                 nlist.start, nlist.nbr, nlist.stripe_start, nlist.twin, nlist.absent, work["fx"],
                 work["fy"], work["tq"], work["ov"], work["vx"], work["vy"], work["om"],
-                work["ux"], work["uy"], 0)
+                work["ux"], work["uy"], numba.get_num_threads())
     return work["vx"], work["vy"], work["om"], work["ov"]
 
 
