@@ -77,8 +77,11 @@ def _package_dispatchers():
 def test_every_compiled_kernel_is_saved_to_the_disk_cache():
     # a kernel numba cannot cache (e.g. numba.get_num_threads() inside a jitted function:
     # "uses dynamic globals") compiles again in every process: every workflow job and test
-    # process pays its cold compile. After a short simulation and its analysis, each kernel
-    # compiled in this process must have an index file in the cache.
+    # process pays its cold compile. After a short simulation, each kernel compiled (or
+    # loaded) in this process must have an index file in the cache (numba's private
+    # cache-file path: the public API does not expose it).
+    if numba.config.DISABLE_JIT:
+        pytest.skip("NUMBA_DISABLE_JIT: no kernels are compiled")
     from microdomains.sim import Params, simulate
 
     ds = simulate(Params(P=1.0, a_d=4.0, domain=14.0, seed=2), t_end=4.5, snapshot_every=1.5)
