@@ -55,54 +55,66 @@ AGENT_COST_IN_PAIRS = 0.2
 
 
 @njit
-def _add_pair(P, w, E, single, a, b, x, y, theta, length, ux, uy, fx, fy, tq, ov):
-    """Evaluate pair (a, b) and scatter: force on b = +f, on a = -f; torques; max overlap.
-    Pairs whose bounding boxes are apart are skipped (the kernel would return zeros).
+def _pair_terms(P, w, E, single, xa, ya, uxa, uya, la, xb, yb, uxb, uyb, lb):
+    """Force on b ``(fbx, fby)``, torques on a and b, deepest overlap of pair (a, b); all
+    zero when their bounding boxes are apart (the kernel would return zeros). Scalars in
+    and out: a callee that took the agent arrays cost ~40 % of an evaluation in argument
+    passing (it is too large to inline), measured on the grown D = 150 scene.
     ``single``: the single closest-point contact model (see ``Params.contact``)."""
-    if not boxes_overlap(x[b] - x[a], y[b] - y[a], ux[a], uy[a], length[a], ux[b], uy[b],
-                         length[b], w):
-        return
-    fbx, fby, ta, tb, dmax = pair_force_kernel_uv_mode(
-        P, w, E, x[a], y[a], ux[a], uy[a], length[a], x[b], y[b], ux[b], uy[b], length[b],
-        single
-    )
-    if dmax > 0.0:
-        fx[a] -= fbx
-        fy[a] -= fby
-        fx[b] += fbx
-        fy[b] += fby
-        tq[a] += ta
-        tq[b] += tb
-        if dmax > ov[a]:
-            ov[a] = dmax
-        if dmax > ov[b]:
-            ov[b] = dmax
+    if not boxes_overlap(xb - xa, yb - ya, uxa, uya, la, uxb, uyb, lb, w):
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+    return pair_force_kernel_uv_mode(P, w, E, xa, ya, uxa, uya, la, xb, yb, uxb, uyb, lb,
+                                     single)
 
 
 @njit
-def _stripe(P, w, E, single, s, x, y, theta, length, ux, uy, alive, order, start, nbr,
+def _scatter(a, b, fbx, fby, ta, tb, dmax, fx, fy, tq, ov):
+    """Add a touching pair's terms: force on b = +f, on a = -f; torques; max overlap."""
+    fx[a] -= fbx
+    fy[a] -= fby
+    fx[b] += fbx
+    fy[b] += fby
+    tq[a] += ta
+    tq[b] += tb
+    if dmax > ov[a]:
+        ov[a] = dmax
+    if dmax > ov[b]:
+        ov[b] = dmax
+
+
+@njit
+def _add_pair(P, w, E, single, a, b, x, y, length, ux, uy, fx, fy, tq, ov):
+    """Evaluate pair (a, b) and scatter its terms (the parent-twin pairs; the listed pairs
+    go through the same two functions inside :func:`_stripe`)."""
+    fbx, fby, ta, tb, dmax = _pair_terms(P, w, E, single, x[a], y[a], ux[a], uy[a],
+                                         length[a], x[b], y[b], ux[b], uy[b], length[b])
+    if dmax > 0.0:
+        _scatter(a, b, fbx, fby, ta, tb, dmax, fx, fy, tq, ov)
+
+
+@njit
+def _stripe(P, w, E, single, s, x, y, length, ux, uy, alive, order, start, nbr,
             stripe_start, twin, fx, fy, tq, ov):
-    """All pairs whose first member sits in stripe ``s`` (serial, fixed order)."""
+    """All pairs whose first member sits in stripe ``s`` (serial, fixed order): for a
+    listed pair (i, j) the pairs (i, j), (i, twin j), (twin i, j), (twin i, twin j) of
+    alive agents, in that order (one when neither has a twin)."""
     for p in range(stripe_start[s], stripe_start[s + 1]):
         i = order[p]
         ti = twin[i]
         for k in range(start[p], start[p + 1]):
             j = nbr[k]
             tj = twin[j]
-            if alive[i]:
-                if alive[j]:
-                    _add_pair(P, w, E, single, i, j, x, y, theta, length, ux, uy, fx, fy,
-                              tq, ov)
-                if tj >= 0 and alive[tj]:
-                    _add_pair(P, w, E, single, i, tj, x, y, theta, length, ux, uy, fx, fy,
-                              tq, ov)
-            if ti >= 0 and alive[ti]:
-                if alive[j]:
-                    _add_pair(P, w, E, single, ti, j, x, y, theta, length, ux, uy, fx, fy,
-                              tq, ov)
-                if tj >= 0 and alive[tj]:
-                    _add_pair(P, w, E, single, ti, tj, x, y, theta, length, ux, uy, fx, fy,
-                              tq, ov)
+            combos = 1 if ti < 0 and tj < 0 else 4
+            for c in range(combos):
+                a = i if c < 2 else ti
+                b = j if c % 2 == 0 else tj
+                if a < 0 or b < 0 or not alive[a] or not alive[b]:
+                    continue
+                fbx, fby, ta, tb, dmax = _pair_terms(
+                    P, w, E, single, x[a], y[a], ux[a], uy[a], length[a], x[b], y[b], ux[b],
+                    uy[b], length[b])
+                if dmax > 0.0:
+                    _scatter(a, b, fbx, fby, ta, tb, dmax, fx, fy, tq, ov)
 
 
 @njit
@@ -193,7 +205,7 @@ def _finish_agent(i, w, inv_kappa, length, alive, fx, fy, tq, ux, uy, vx, vy, om
 
 
 @njit
-def _finish_columns(lo, hi, P, w, E, single, inv_kappa, x, y, theta, length, alive, order,
+def _finish_columns(lo, hi, P, w, E, single, inv_kappa, x, y, length, alive, order,
                     stripe_start, twin, fx, fy, tq, ov, ux, uy, vx, vy, om):
     """Columns lo..hi-1 are complete but for the parent-twin pairs: add those (last in every
     agent's sum), then the velocities of the agents and their twins."""
@@ -202,7 +214,7 @@ def _finish_columns(lo, hi, P, w, E, single, inv_kappa, x, y, theta, length, ali
         t = twin[i]
         if t >= 0:
             if alive[i] and alive[t]:
-                _add_pair(P, w, E, single, i, t, x, y, theta, length, ux, uy, fx, fy, tq, ov)
+                _add_pair(P, w, E, single, i, t, x, y, length, ux, uy, fx, fy, tq, ov)
             _finish_agent(t, w, inv_kappa, length, alive, fx, fy, tq, ux, uy, vx, vy, om)
         _finish_agent(i, w, inv_kappa, length, alive, fx, fy, tq, ux, uy, vx, vy, om)
 
@@ -228,18 +240,18 @@ def _velocities(P, w, E, single, kappa, x, y, theta, length, alive, order, start
             s = st0[k]
             _init_columns(s, min(s + 2, n_stripes), theta, order, stripe_start, twin, fx, fy,
                           tq, ov, ux, uy)
-            _stripe(P, w, E, single, s, x, y, theta, length, ux, uy, alive, order, start, nbr,
+            _stripe(P, w, E, single, s, x, y, length, ux, uy, alive, order, start, nbr,
                     stripe_start, twin, fx, fy, tq, ov)
     for task in prange(n_tasks):
         for k in range(ts1[task], ts1[task + 1]):
             s = st1[k]
-            _stripe(P, w, E, single, s, x, y, theta, length, ux, uy, alive, order, start, nbr,
+            _stripe(P, w, E, single, s, x, y, length, ux, uy, alive, order, start, nbr,
                     stripe_start, twin, fx, fy, tq, ov)
             _finish_columns(0 if s == 1 else s, min(s + 2, n_stripes), P, w, E, single,
-                            inv_kappa, x, y, theta, length, alive, order, stripe_start, twin,
+                            inv_kappa, x, y, length, alive, order, stripe_start, twin,
                             fx, fy, tq, ov, ux, uy, vx, vy, om)
     if n_stripes == 1:  # no odd stripe: the single column is finished here
-        _finish_columns(0, 1, P, w, E, single, inv_kappa, x, y, theta, length, alive, order,
+        _finish_columns(0, 1, P, w, E, single, inv_kappa, x, y, length, alive, order,
                         stripe_start, twin, fx, fy, tq, ov, ux, uy, vx, vy, om)
     for k in range(len(absent)):  # tombstones at build time: in no column
         i = absent[k]
