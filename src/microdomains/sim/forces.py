@@ -58,8 +58,9 @@ AGENT_COST_IN_PAIRS = 0.2
 def _pair_terms(P, w, E, single, xa, ya, uxa, uya, la, xb, yb, uxb, uyb, lb):
     """Force on b ``(fbx, fby)``, torques on a and b, deepest overlap of pair (a, b); all
     zero when their bounding boxes are apart (the kernel would return zeros). Scalars in
-    and out: a callee that took the agent arrays cost ~40 % of an evaluation in argument
-    passing (it is too large to inline), measured on the grown D = 150 scene.
+    and out, on purpose: the pair loop's callee used to take the sixteen agent arrays and,
+    too large to inline, paid for passing them at every listed pair (one-thread force
+    evaluations 1.3-1.7x faster without it: ``benchmarks/results/sim.md``, runs 10 -> 11).
     ``single``: the single closest-point contact model (see ``Params.contact``)."""
     if not boxes_overlap(xb - xa, yb - ya, uxa, uya, la, uxb, uyb, lb, w):
         return 0.0, 0.0, 0.0, 0.0, 0.0
