@@ -74,6 +74,23 @@ def check_cell(attrs: dict, seed: int) -> None:
         raise SystemExit(f"the trajectory has seed {attrs['seed']}, expected {seed}")
 
 
+_SUMMARY_KEYS = ("code_version", "threads", "wall_time_s", "rhs_calls", "integrator_steps",
+                 "integrator_rejected_steps")
+
+
+def _summary(result: dict) -> dict:
+    """The part of a cell's result kept in the history of later runs."""
+    return {k: result[k] for k in _SUMMARY_KEYS}
+
+
+def _history(path: Path) -> list[dict]:
+    """Earlier cells: the history stored in ``path`` plus the cell it records."""
+    if not path.exists():
+        return []
+    old = json.loads(path.read_text())
+    return list(old.get("history", [])) + [_summary(old)]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=1)
@@ -118,6 +135,7 @@ def main(argv=None) -> int:
                                              "aw_mean_size": est["amean"]},
            "default_error": {k: {"err": e, "err_se": s, "se_cell_over_5": se_cell[o] / 5}
                              for k, (o, e, s) in crit.items()}}
+    out["history"] = _history(RESULTS / "paper_cell.json")
     with atomic_path(RESULTS / "paper_cell.json") as tmp:
         tmp.write_text(json.dumps(out, indent=1))
     L = ["# One whole paper cell at D = 150 (paper_cell.py)", "",
@@ -143,6 +161,14 @@ def main(argv=None) -> int:
         ok = abs(e) + 2 * s < se_cell[o] / 5
         L.append(f"- {o}: err = {e:+.3g} +- {s:.2g} against se_cell / 5 = {se_cell[o] / 5:.3g}: "
                  + ("met (|err| + 2 se below)" if ok else "not resolved (|err| + 2 se above)"))
+    L += ["", "Every cell so far (the same cell and config; wall times depend on the host, which "
+          "changed between sessions):", "",
+          "| code | threads | wall min | force evaluations | steps | rejected |",
+          "|---|---|---|---|---|---|"]
+    for h in out["history"] + [_summary(out)]:
+        L.append(f"| {h['code_version']} | {h['threads']} | {h['wall_time_s'] / 60:.1f} | "
+                 f"{h['rhs_calls']} | {h['integrator_steps']:.0f} | "
+                 f"{h['integrator_rejected_steps']:.0f} |")
     with atomic_path(RESULTS / "paper_cell.md") as tmp:
         tmp.write_text("\n".join(L) + "\n")
     print("\n".join(L))
