@@ -13,10 +13,10 @@ model:
 integrator:
   # rkc1 at dt = 1e-3 (damping eps = 1, step guards 0.5 rad / 0.4 w: integrators.py): at
   # D = 150 its windows agree with the dt -> 0 fit of all rkc1 windows (err <s> = -0.002 +-
-  # 0.008; benchmarks/results/work_precision_d150.md), 71-97 s per time unit on 2 threads,
-  # 7.1-9.1x below explicit Euler at its stability limit (three cost runs); twice the step
+  # 0.008; benchmarks/results/work_precision_d150.md), 67-97 s per time unit on 2 threads,
+  # 7.1-9.1x below explicit Euler at its stability limit (four cost runs); twice the step
   # (2e-3) is biased there (<s> -0.024 +- 0.008). A t = 30 cell took 35.6 min on 2 threads
-  # (benchmarks/results/paper_cell.md).
+  # at 936a971 and 29.1 min at ea84334 (benchmarks/results/paper_cell.md).
   name: rkc1
   dt: 1.0e-3
 simulation:
