@@ -135,7 +135,8 @@ def main(argv=None) -> int:
                                              "aw_mean_size": est["amean"]},
            "default_error": {k: {"err": e, "err_se": s, "se_cell_over_5": se_cell[o] / 5}
                              for k, (o, e, s) in crit.items()}}
-    out["history"] = _history(RESULTS / "paper_cell.json")
+    # a rerun on the same trajectory (re-analysed, not re-simulated) is not a new cell
+    out["history"] = [h for h in _history(RESULTS / "paper_cell.json") if h != _summary(out)]
     with atomic_path(RESULTS / "paper_cell.json") as tmp:
         tmp.write_text(json.dumps(out, indent=1))
     L = ["# One whole paper cell at D = 150 (paper_cell.py)", "",
