@@ -55,8 +55,10 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from microdomains.contact import pair_force_kernel_uv_mode
 from microdomains.provenance import code_version
 from microdomains.sim import Params, integrators
+from microdomains.sim.neighbours import boxes_overlap
 from microdomains.sim.run import _Run
 from microdomains.sim.state import State
 
@@ -207,6 +209,100 @@ def _interleaved(fn, threads: list[int], repeats: int,
     return best if probe is None else (best, pbest)
 
 
+@numba.njit(cache=True)
+def _box_pass_pairs(x, y, ux, uy, length, alive, order, start, nbr, w):
+    """The listed pairs of alive agents (twins left out) and those whose bounding boxes
+    touch: (number listed, first members, second members)."""
+    listed = 0
+    pa = np.empty(len(nbr), np.int64)
+    pb = np.empty(len(nbr), np.int64)
+    m = 0
+    for p in range(len(order)):
+        i = order[p]
+        for k in range(start[p], start[p + 1]):
+            j = nbr[k]
+            if alive[i] and alive[j]:
+                listed += 1
+                if boxes_overlap(x[j] - x[i], y[j] - y[i], ux[i], uy[i], length[i], ux[j],
+                                 uy[j], length[j], w):
+                    pa[m] = i
+                    pb[m] = j
+                    m += 1
+    return listed, pa[:m], pb[:m]
+
+
+@numba.njit(cache=True)
+def _box_tests(x, y, ux, uy, length, alive, order, start, nbr, w):
+    """The broad phase alone over the listed pairs (returns the count of touching boxes)."""
+    hits = 0
+    for p in range(len(order)):
+        i = order[p]
+        for k in range(start[p], start[p + 1]):
+            j = nbr[k]
+            if alive[i] and alive[j] and boxes_overlap(
+                    x[j] - x[i], y[j] - y[i], ux[i], uy[i], length[i], ux[j], uy[j],
+                    length[j], w):
+                hits += 1
+    return hits
+
+
+@numba.njit(cache=True)
+def _kernel_calls(P, w, E, pa, pb, x, y, ux, uy, length):
+    """The contact kernel alone on the given pairs (returns a checksum)."""
+    acc = 0.0
+    for q in range(len(pa)):
+        i = pa[q]
+        j = pb[q]
+        r = pair_force_kernel_uv_mode(P, w, E, x[i], y[i], ux[i], uy[i], length[i], x[j],
+                                      y[j], ux[j], uy[j], length[j], False)
+        acc += r[0] + r[4]
+    return acc
+
+
+def evaluation_anatomy(run: _Run, repeats: int) -> dict[str, float]:
+    """Where one one-thread force evaluation goes, against its two bare parts timed alone on
+    the same pairs: the bounding-box tests over the listed pairs and the contact kernel on
+    the pairs that pass them. 'rest' = the evaluation minus both: zeroing and axes per
+    agent, twins, the scatter of forces, velocities, the loop and its calls, and what running
+    the two parts interleaved in one loop costs over running each alone (a branch on every
+    listed pair into a large body). A rest that grows between runs means the pair loop pays
+    for something besides the geometry (session 8: a callee that took the sixteen agent
+    arrays, too large to inline)."""
+    numba.set_num_threads(1)
+    sysm = run.system
+    s = run.state
+    sysm.prepare()
+    sysm.rhs()
+    ux, uy = sysm._work["ux"], sysm._work["uy"]
+    nl = sysm.nlist
+    p = run.params
+    w = sysm.width
+    listed, pa, pb = _box_pass_pairs(s.x, s.y, ux, uy, s.length, s.alive, nl.order, nl.start,
+                                     nl.nbr, w)
+
+    def fastest(fn):
+        fn()
+        best = np.inf
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            fn()
+            best = min(best, time.perf_counter() - t0)
+        return best
+
+    t_eval = fastest(sysm.rhs)
+    t_box = fastest(lambda: _box_tests(s.x, s.y, ux, uy, s.length, s.alive, nl.order,
+                                       nl.start, nl.nbr, w))
+    t_kernel = fastest(lambda: _kernel_calls(p.P, w, p.E, pa, pb, s.x, s.y, ux, uy,
+                                             s.length))
+    return {"anatomy_listed_per_agent": listed / s.n_alive,
+            "anatomy_kernel_calls_per_agent": len(pa) / s.n_alive,
+            "anatomy_box_ns_per_listed_pair": 1e9 * t_box / max(listed, 1),
+            "anatomy_kernel_ns_per_call": 1e9 * t_kernel / max(len(pa), 1),
+            "anatomy_eval_us_per_agent": 1e6 * t_eval / s.n_alive,
+            "anatomy_share_box": t_box / t_eval, "anatomy_share_kernel": t_kernel / t_eval,
+            "anatomy_share_rest": 1.0 - (t_box + t_kernel) / t_eval}
+
+
 def step_breakdown(run: _Run, steps: int) -> dict[str, float]:
     """Shares of one block of production steps' wall time (current thread count): force
     evaluations (``System.rhs``, including list rebuilds at trial coordinates), rkc1's
@@ -300,6 +396,7 @@ def measure(run: _Run, threads: list[int], repeats: int, block_steps: int) -> li
     for t in threads:
         numba.set_num_threads(t)
         shares[t] = step_breakdown(copy.deepcopy(start), block_steps)
+    anatomy = evaluation_anatomy(copy.deepcopy(start), repeats)
     # ---- memory: persistent arrays + the peak of the temporaries of one step ---------------
     tracemalloc.start()
     run.advance(s.t, 1e9, max_steps=1)
@@ -334,6 +431,7 @@ def measure(run: _Run, threads: list[int], repeats: int, block_steps: int) -> li
             "t": s.t,
             "steps_identical_across_threads": identical,
             **{f"share_{k}": v for k, v in shares[t].items()},
+            **(anatomy if t == 1 else {}),
         })
     return rows
 
@@ -401,6 +499,31 @@ def _history_lines(history: list[dict]) -> list[str]:
     return lines
 
 
+def _anatomy_lines(rows: list[dict]) -> list[str]:
+    """The table of :func:`evaluation_anatomy` (one-thread rows that have it)."""
+    have = [r for r in rows if "anatomy_share_rest" in r]
+    if not have:
+        return []
+    lines = ["", "Anatomy of one one-thread force evaluation (evaluation_anatomy: the "
+             "bounding-box tests over the listed pairs and the contact kernel on the pairs "
+             "that pass them, each timed alone on the same pairs, twins left out; 'rest' = "
+             "the evaluation minus both: per-agent zeroing and axes, twins, the scatter, "
+             "velocities, the loop and its calls, and the cost of running both parts "
+             "interleaved in one loop rather than each alone):", "",
+             "| scene | P | D | N | listed pairs/agent | kernel calls/agent | ns/box test "
+             "| ns/kernel call | us/agent-rhs | shares box/kernel/rest |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in have:
+        lines.append(
+            f"| {r['scene']} | {r['P']:g} | {r['domain']:g} | {r['N']} | "
+            f"{r['anatomy_listed_per_agent']:.2f} | {r['anatomy_kernel_calls_per_agent']:.2f} "
+            f"| {r['anatomy_box_ns_per_listed_pair']:.1f} | {r['anatomy_kernel_ns_per_call']:.1f}"
+            f" | {r['anatomy_eval_us_per_agent']:.2f} | "
+            f"{100 * r['anatomy_share_box']:.0f}/{100 * r['anatomy_share_kernel']:.0f}/"
+            f"{100 * r['anatomy_share_rest']:.0f} % |")
+    return lines
+
+
 def write_results(meta: dict, rows: list[dict], append: bool = True) -> None:
     """sim.json (this run + the history of all runs) and sim.md (this run's table and the
     speedups of every run). ``append=False`` re-renders the stored run."""
@@ -464,6 +587,7 @@ def write_results(meta: dict, rows: list[dict], append: bool = True) -> None:
             f"{r['pairs_per_agent']:.1f} | {r['rebuilds_per_100_steps']:.1f} | "
             f"{r['median_overlap_over_w']:.3f} | {r['bytes_per_agent']:.0f} | "
             f"{r['ms_per_cell_generation']:.1f} | {r['load_1min']:.1f} | {sh} | {bound} |")
+    lines += _anatomy_lines(rows)
     lines += _history_lines(history)
     (RESULTS / "sim.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
