@@ -268,7 +268,15 @@ def evaluation_anatomy(run: _Run, repeats: int) -> dict[str, float]:
     listed pair into a large body). A rest that grows between runs means the pair loop pays
     for something besides the geometry (session 8: a callee that took the sixteen agent
     arrays, too large to inline)."""
+    before = numba.get_num_threads()
     numba.set_num_threads(1)
+    try:
+        return _anatomy(run, repeats)
+    finally:
+        numba.set_num_threads(before)
+
+
+def _anatomy(run: _Run, repeats: int) -> dict[str, float]:
     sysm = run.system
     s = run.state
     sysm.prepare()
