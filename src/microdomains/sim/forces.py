@@ -18,8 +18,9 @@ the deepest point's force alone, the single closest-point contact of issue 9's c
 through parallel.
 
 Broad phase: a listed pair whose L x w bounding boxes are apart
-(:func:`~microdomains.sim.neighbours.boxes_overlap`) cannot touch and is skipped; about 60 %
-of the listed pairs in a dense colony, at ~1/10 of the cost of a contact-kernel call.
+(:func:`~microdomains.sim.neighbours.boxes_overlap`) cannot touch and is skipped: 53-73 % of
+the listed pairs, a box test costing 1/4-1/8 of a contact-kernel call for rods (P = 1) and
+1/10-1/34 for other P (``benchmarks/results/sim.md``, the evaluation anatomy of run 13).
 
 Deterministic reduction: each pair is evaluated once and its force added to both agents
 (Newton's third law exactly). Pairs are processed by stripes (cell columns, each at least the
