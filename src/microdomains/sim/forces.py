@@ -230,9 +230,10 @@ def _velocities(P, w, E, single, kappa, x, y, theta, length, alive, order, start
     caller: ``numba.get_num_threads()`` inside the kernel would make it uncacheable (numba:
     "uses dynamic globals"), one cold compile per process.
 
-    Also the fastest kernel on one thread: numba compiles the body of a ``prange`` loop
-    with non-aliasing arrays (``noalias``), which a plain ``njit`` function does not get
-    (measured: the same stripe loops ~40 % slower in a serial ``njit`` kernel)."""
+    The same kernel serves one thread: since the pair loop's callees take scalars
+    (:func:`_pair_terms`), a plain ``njit`` copy of it is no faster there. (An earlier
+    measurement, ~40 % slower serial stripe loops, was made when the callee took the agent
+    arrays, whose passing the parallel body's ``noalias`` arguments made cheaper.)"""
     n_stripes = len(stripe_start) - 1
     ts0, st0 = _schedule(stripe_start, start, 0, n_tasks)
     ts1, st1 = _schedule(stripe_start, start, 1, n_tasks)
