@@ -232,8 +232,8 @@ def _velocities(P, w, E, single, kappa, x, y, theta, length, alive, order, start
 
     The same kernel serves one thread: since the pair loop's callees take scalars
     (:func:`_pair_terms`), a plain ``njit`` copy of it is no faster there. (An earlier
-    measurement, ~40 % slower serial stripe loops, was made when the callee took the agent
-    arrays, whose passing the parallel body's ``noalias`` arguments made cheaper.)"""
+    measurement, ~40 % slower serial stripe loops, was made while the callee took the
+    agent arrays.)"""
     n_stripes = len(stripe_start) - 1
     ts0, st0 = _schedule(stripe_start, start, 0, n_tasks)
     ts1, st1 = _schedule(stripe_start, start, 1, n_tasks)
