@@ -20,12 +20,16 @@ wildcard_constraints:
     domain=wf.NUMBER_RE,
     rep=r"[0-9]+",
     figure=r"[a-z0-9_]+",
+    setting=r"[A-Za-z0-9._-]+",
+    seed=r"[0-9]+",
+    rng=r"[0-9]+",
 
 
 include: "rules/simulate.smk"
 include: "rules/analyse.smk"
 include: "rules/master.smk"
 include: "rules/figures.smk"
+include: "rules/workprecision.smk"
 
 
 rule all:

@@ -54,61 +54,37 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from microdomains import workprecision as wp
 from microdomains.clusters import DEFAULT_TOLERANCE
 from microdomains.provenance import atomic_path, code_version
 from microdomains.sim import Params
 from microdomains.sim.integrators import spectral_estimate
-from microdomains.sim.run import _Run
 from microdomains.sim.state import State
-from microdomains.stats import histogram_sizes, log_bin_edges
+from microdomains.stats import log_bin_edges
+from microdomains.workprecision import (  # noqa: F401  (re-exported for paper_cell, skin, tests)
+    DEFAULT_SETTING,
+    GUARDS_FIT,
+    OBS,
+    PAPER_REPLICATES,
+    PAPER_STATIONARY,
+    REFERENCE,
+    RNG_OFFSET,
+    SETTINGS,
+    copy_state,
+    is_variant,
+    load_state,
+    paper_cell_uncertainty,
+)
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from calibrate_E import scene_file  # noqa: E402
-from work_precision import common_displacements, copy_state, observe  # noqa: E402
+from work_precision import common_displacements  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 E_DEFAULT = 1.8e5
-SKIN_OVER_W = 0.4
-#: (label, integrator, params, integrator class-attribute overrides or None)
-#: (dt = 1e-2 is not in the list: the rotation guard rejected more steps than it accepted,
-#: 21 of 17 in 0.04 time units, ~1500 s per time unit; measured once with this scene)
-#: The points of the dt -> 0 fit keep the step guards and damping they were measured with
-#: (rotation 0.5 rad, displacement 0.2 w, eps = 0.05: the defaults before 2026-12-15), so a
-#: rerun reproduces them; the variants are compared with the fit's dt -> 0 reference, which
-#: neither the guards nor the damping touch.
-GUARDS_FIT = {"rotation_guard": 0.5, "displacement_guard_over_w": 0.2, "damping": 0.05}
-SETTINGS = [
-    ("rkc1 dt=0.003", "rkc1", {"dt": 3e-3}, GUARDS_FIT),
-    ("rkc1 dt=0.001", "rkc1", {"dt": 1e-3}, GUARDS_FIT),
-    ("rkc1 dt=0.001 gershgorin", "rkc1", {"dt": 1e-3},
-     {**GUARDS_FIT, "RHO_METHOD": "gershgorin"}),
-    # looser step guards: at D = 150 most rejections are newborn daughters turning > 0.5 rad
-    # or moving > 0.2 w in one step (the rigid parent's torque balance is gone)
-    ("rkc1 dt=0.001 guards 1/0.4", "rkc1", {"dt": 1e-3},
-     {"rotation_guard": 1.0, "displacement_guard_over_w": 0.4, "damping": 0.05}),
-    # only the displacement guard loosened: it made all but ~10 % of the rejections above
-    ("rkc1 dt=0.001 guards 0.5/0.4", "rkc1", {"dt": 1e-3},
-     {"rotation_guard": 0.5, "displacement_guard_over_w": 0.4, "damping": 0.05}),
-    # ... and the stiff modes damped (eps = 1): newborns relax instead of ringing
-    ("rkc1 dt=0.001 guards 0.5/0.4 damping 1", "rkc1", {"dt": 1e-3},
-     {"rotation_guard": 0.5, "displacement_guard_over_w": 0.4, "damping": 1.0}),
-    ("rkc1 dt=0.001 guards 0.5/0.4 damping 0.5", "rkc1", {"dt": 1e-3},
-     {"rotation_guard": 0.5, "displacement_guard_over_w": 0.4, "damping": 0.5}),
-    # the default's guards and damping at twice the step: whole D = 40 cells showed no
-    # dependence of <s> on dt up to 8e-3 (replicates.py). Here it is biased (<s> -0.024 +-
-    # 0.008) and barely cheaper (1.13x): measured and rejected
-    ("rkc1 dt=0.002 guards 0.5/0.4 damping 1", "rkc1", {"dt": 2e-3},
-     {"rotation_guard": 0.5, "displacement_guard_over_w": 0.4, "damping": 1.0}),
-    ("rkc1 dt=0.0003", "rkc1", {"dt": 3e-4}, GUARDS_FIT),
-]
-#: the setting the package defaults reproduce (schema dt, integrators.py guards; tested)
-DEFAULT_SETTING = "rkc1 dt=0.001 guards 0.5/0.4 damping 1"
-#: the two smallest steps, extrapolated to dt -> 0 (first order)
-REFERENCE = [("rkc1 dt=0.0002", "rkc1", {"dt": 2e-4}, GUARDS_FIT),
-             ("rkc1 dt=0.0001", "rkc1", {"dt": 1e-4}, GUARDS_FIT)]
+#: (dt = 1e-2 is not among the settings: the rotation guard rejected more steps than it
+#: accepted, 21 of 17 in 0.04 time units, ~1500 s per time unit; measured once with this scene)
 TRAJ_REF = ("rkc1 dt=2.5e-05", "rkc1", {"dt": 2.5e-5}, GUARDS_FIT)
-#: clusters larger than this (units of newborn area) count in the A10 observable
-A10_SIZE = 10.0
 
 
 def load_scene(P: float, D: float, E: float, seed: int) -> State:
@@ -117,63 +93,12 @@ def load_scene(P: float, D: float, E: float, seed: int) -> State:
         raise FileNotFoundError(
             f"{path} is missing: grow it with `python benchmarks/calibrate_E.py --domain {D:g} "
             f"--E {E:g} --integrator rkc1 --dt 1e-3 --seed {seed} --save-scene`")
-    with np.load(path) as z:
-        return State.from_arrays({k: z[k] for k in z.files})
-
-
-#: labels with these words are variants of a setting, not points of the dt -> 0 fit
-VARIANT_TAGS = ("gershgorin", "guards")
-
-
-def is_variant(label: str) -> bool:
-    return any(tag in label for tag in VARIANT_TAGS)
-
-
-#: the division noise of a window from scene ``seed`` is seeded with seed + this offset;
-#: more offsets (``--rng``) give more windows per scene (replicates of the same start)
-RNG_OFFSET = 1000
+    return load_state(path)
 
 
 def make_run(P, D, E, seed, scene, name, kw, overrides, rng=RNG_OFFSET):
-    p = Params(P=P, a_d=4.0, domain=D, E=E, seed=seed + rng, integrator=name, **kw)
-    run = _Run.from_state(p, copy_state(scene), SKIN_OVER_W * p.width)
-    for attr, value in (overrides or {}).items():
-        if not hasattr(run.integrator, attr):
-            raise ValueError(f"{name} has no attribute {attr!r} to override")
-        setattr(run.integrator, attr, value)
-    return p, run
-
-
-def observables(sizes: np.ndarray) -> dict:
-    total = float(sizes.sum())
-    return {"mean": float(sizes.mean()), "amean": float((sizes**2).sum() / total),
-            "a10": float(sizes[sizes > A10_SIZE].sum() / total)}
-
-
-def window(P, D, E, seed, scene, setting, discard, length, every, edges, rng=RNG_OFFSET):
-    lab, name, kw, overrides = setting
-    p, run = make_run(P, D, E, seed, scene, name, kw, overrides, rng)
-    t = run.advance(scene.t, scene.t + discard)
-    frames = []
-    w0 = time.perf_counter()
-    ev0 = run.integrator.stats()["rhs_evals"]
-    t_end = t + length
-    while t < t_end - 1e-9:
-        t = run.advance(t, min(t + every, t_end))
-        frames.append(observe(P, p.width, run.state))
-    wall = time.perf_counter() - w0
-    st = run.integrator.stats()
-    sizes = np.concatenate(frames)
-    counts, _, _ = histogram_sizes(sizes, edges)
-    per_frame = [observables(f) for f in frames]
-    return {"setting": lab, "seed": seed, "rng": rng, "N": int(run.state.n_alive),
-            "wall_per_time": wall / length,
-            "rhs_per_time": (st["rhs_evals"] - ev0) / length,
-            "rejected_steps": st["rejected_steps"], "max_step_rotation": st["max_step_rotation"],
-            "large_rotation_steps": st["large_rotation_steps"], "steps": st["steps"],
-            "stages_max": st.get("stages_max", 1.0),
-            **observables(sizes), "counts": counts.tolist(),
-            "frames": {k: [f[k] for f in per_frame] for k in ("mean", "amean", "a10")}}
+    """:func:`microdomains.workprecision.make_run` at a_d = 4 (every scene here)."""
+    return wp.make_run(P, 4.0, D, E, seed, scene, name, kw, overrides, rng)
 
 
 def interleaved_cost(P, D, E, seed, scene, settings, rounds, span, euler_span):
@@ -263,12 +188,6 @@ def trajectory(P, D, E, seed, scene, setting, horizon):
     return run.state.frame(), (time.perf_counter() - w0) / horizon
 
 
-OBS = ("mean", "amean", "a10")
-#: paper cell: replicates x stationary time units (t from ~11 to 30)
-PAPER_REPLICATES = 3
-PAPER_STATIONARY = 19.0
-
-
 def _key(rec: dict) -> tuple:
     """A window's identity: setting, scene seed and division-noise offset."""
     return rec["setting"], rec["seed"], rec.get("rng", RNG_OFFSET)
@@ -296,40 +215,8 @@ def paired(data: dict, label: str, base: str = PAIRED_BASE) -> dict | None:
 
 
 def dt_fit(data: dict) -> dict:
-    """Per observable, the least-squares fit y(seed, dt) = a_seed + b dt over all windows of
-    the Lanczos rkc1 settings (seed offsets, one common slope): the dt -> 0 extrapolation
-    that uses every window (a two-point Richardson extrapolation amplifies the window noise
-    by sqrt(5)). Returns b, its standard error, the residual std sigma_w (the noise of one
-    window mean) and the reference a_seed."""
-    recs = [r for r in data["windows"] if not is_variant(r["setting"])]
-    seeds = sorted({r["seed"] for r in recs})
-    dts = np.array([float(r["setting"].split("dt=")[1].split()[0]) for r in recs])
-    X = np.zeros((len(recs), len(seeds) + 1))
-    for i, r in enumerate(recs):
-        X[i, seeds.index(r["seed"])] = 1.0
-    X[:, -1] = dts
-    out = {"seeds": seeds, "n_windows": len(recs)}
-    for k in OBS:
-        y = np.array([r[k] for r in recs])
-        coef, *_ = np.linalg.lstsq(X, y, rcond=None)
-        resid = y - X @ coef
-        dof = len(y) - X.shape[1]
-        sigma = float(np.sqrt(resid @ resid / dof)) if dof > 0 else math.nan
-        cov = sigma**2 * np.linalg.pinv(X.T @ X)
-        out[k] = {"slope": float(coef[-1]), "se_slope": float(math.sqrt(cov[-1, -1])),
-                  "sigma_window": sigma, "ref": {s: float(coef[i]) for i, s in enumerate(seeds)},
-                  "dof": dof}
-    return out
-
-
-def paper_cell_uncertainty(fit: dict, window: float) -> dict:
-    """Standard error of a paper cell's mean observable from the window noise, assuming
-    windows of this length are independent (stationary correlation time < window): the
-    cell holds PAPER_REPLICATES x PAPER_STATIONARY / window such windows. Longer
-    correlations make the true uncertainty larger, so the criterion err < se / 5 checked
-    with this estimate is conservative."""
-    n = PAPER_REPLICATES * PAPER_STATIONARY / window
-    return {k: fit[k]["sigma_window"] / math.sqrt(n) for k in OBS}
+    """:func:`microdomains.workprecision.dt_fit` of the json's windows."""
+    return wp.dt_fit(data["windows"])
 
 
 def summarise(data: dict) -> list[dict]:
@@ -355,11 +242,11 @@ def summarise(data: dict) -> list[dict]:
         for k in OBS:
             row[k] = float(np.mean([r[k] for r in recs]))
             # this setting's own windows against the fitted dt -> 0 values of their seeds
-            row[f"dev_{k}"] = float(np.mean([r[k] - fit[k]["ref"][r["seed"]] for r in recs
-                                             if r["seed"] in fit[k]["ref"]]))
-            if is_variant(lab):  # not in the fit: its own deviation +- the window noise
-                row[f"err_{k}"] = row[f"dev_{k}"]
-                row[f"se_{k}"] = fit[k]["sigma_window"] / math.sqrt(len(recs))
+            dev, se_dev = wp.deviation(fit, recs, k)
+            row[f"dev_{k}"] = dev
+            if is_variant(lab):  # not in the fit: its deviation +- the windows' noise and
+                row[f"err_{k}"] = dev  # the fitted reference's own
+                row[f"se_{k}"] = se_dev
             else:
                 row[f"err_{k}"] = fit[k]["slope"] * dt
                 row[f"se_{k}"] = fit[k]["se_slope"] * dt
@@ -381,7 +268,8 @@ def write_outputs(data: dict) -> None:
          "one slope; the dt -> 0 extrapolation using every window). err = b dt +- se(b) dt; "
          "'window - ref' = this setting's windows minus the fitted a_seed (mean over seeds), "
          "whose scatter is the window noise sigma_w (the gershgorin and guards variants are not "
-         "in the fit: their err is their own 'window - ref' +- sigma_w / sqrt(windows)). "
+         "in the fit: their err is their own 'window - ref' +- sqrt(sigma_w^2 / windows + "
+         "the variance of the fitted reference), microdomains.workprecision.deviation). "
          "Paper-cell uncertainty "
          "se_cell = sigma_w / "
          f"sqrt({PAPER_REPLICATES} replicates x {PAPER_STATIONARY:g} time units / window), "
@@ -594,8 +482,8 @@ def main(argv=None) -> int:
         scene = load_scene(1.0, 150.0, args.E, seed)
         print(f"scene seed {seed}: N = {scene.n_alive}, t = {scene.t:.2f}", file=sys.stderr)
         for setting, rng in ((s, o) for o in args.rng for s in chosen):
-            rec = window(1.0, 150.0, args.E, seed, scene, setting, args.discard, args.window,
-                         args.every, edges, rng)
+            rec = wp.window(1.0, 4.0, 150.0, args.E, seed, scene, setting[0], args.discard,
+                            args.window, args.every, rng, edges)
             data["windows"] = [r for r in data["windows"] if _key(r) != _key(rec)]
             data["windows"].append(rec)
             print(f"  {rec['setting']:26s} {rec['wall_per_time']:7.1f} s/t "

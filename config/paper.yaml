@@ -13,9 +13,10 @@ model:
 integrator:
   # rkc1 at dt = 1e-3 (damping eps = 1, step guards 0.5 rad / 0.4 w: integrators.py): at
   # D = 150 its windows agree with the dt -> 0 fit of all rkc1 windows (err <s> = -0.002 +-
-  # 0.008; benchmarks/results/work_precision_d150.md), 67-97 s per time unit on 2 threads,
+  # 0.011; benchmarks/results/work_precision_d150.md), 67-97 s per time unit on 2 threads,
   # 7.1-9.1x below explicit Euler at its stability limit (four cost runs); twice the step
-  # (2e-3) is biased there (<s> -0.024 +- 0.008). A t = 30 cell took 35.6 min on 2 threads
+  # (2e-3) is biased there (<s> -0.024 +- 0.011). Whether its error is below a fifth of a
+  # paper cell's uncertainty at D = 150 is the `work_precision` study below. A t = 30 cell took 35.6 min on 2 threads
   # at 936a971 and 29.1 min at ea84334 (benchmarks/results/paper_cell.md).
   name: rkc1
   dt: 1.0e-3
@@ -51,3 +52,28 @@ figures:
     tolerance: {cells: [[1, 3], [1, 5], [0.5, 5]], domain: [150], replicates: 3}
   movies:
     snapshots: {cells: [[1, 2], [0.5, 2], [1.5, 5], [1, 5], [0.5, 5]], domain: [150]}
+work_precision:
+  # Issue 9's criterion at the paper's size, |err| < se_cell / 5, as 3200 independent jobs
+  # for the cluster (rules/workprecision.smk; report: results/paper/work_precision/report.md).
+  # The 8 windows per setting of benchmarks/work_precision_d150.py (this machine) give the
+  # default err <s> = -0.002 +- 0.011 against the bound 0.0033 below. Synthetic studies with
+  # that window noise (sigma_w = 0.023) and no bias: 400 windows per setting give the default
+  # se 0.0016 (2 se ~ the bound: undecided), 800 give ~0.0011 (decided unless |bias| > 0.001).
+  # The report prints the windows still needed at its own estimate. Cost: a window is ~2.5
+  # min (default) to ~8 min (dt = 1e-4) on one thread; ~220 core-hours in all.
+  P: 1
+  a_d: 4
+  domain: 150
+  scenes: 2
+  noise: 400
+  settings: ["rkc1 dt=0.001 guards 0.5/0.4 damping 1", "rkc1 dt=0.001", "rkc1 dt=0.0003",
+             "rkc1 dt=0.0001"]
+  discard: 0.1
+  window: 0.6
+  every: 0.1
+  # a paper cell's se (benchmarks/results/paper_cell.md: bootstrap over one t = 30 cell /
+  # sqrt(3 replicates)) times the factor by which the scatter between whole-cell replicates
+  # exceeds the bootstrap (1.36 for <s>, 1.42 for <s>_A: benchmarks/results/replicates.md)
+  se_cell: {mean: 0.0166, amean: 0.204}
+  threads: 1
+  scene_threads: 2

@@ -166,3 +166,37 @@ properties:
     additionalProperties:
       type: object
       additionalProperties: {$ref: "#/definitions/selection"}
+  work_precision:
+    type: object
+    additionalProperties: false
+    description: >
+      The work-precision study of the integrators at fixed scenes (issue 9;
+      microdomains.workprecision): `scenes` full disks grown from one founder, then one window
+      job per (scene, setting, noise replicate), and a report of the dt -> 0 fit and the
+      criterion |err| < se_cell / 5 (results/<run>/work_precision/report.md). Absent: not run.
+    properties:
+      P: {type: number, minimum: 0, maximum: 2, default: 1, description: "pointiness of the scenes"}
+      a_d: {type: number, minimum: 2, default: 4, description: "division aspect ratio of the scenes"}
+      domain: {type: number, exclusiveMinimum: 0, default: 150, description: "disk diameter of the scenes"}
+      E: {type: number, exclusiveMinimum: 0, description: "contact stiffness of the scenes and windows (default: model.E)"}
+      scenes: {type: integer, minimum: 1, default: 2, description: "scenes, with seeds 1 .. scenes"}
+      noise: {type: integer, minimum: 1, default: 4, description: "windows per scene and setting, each with its own division noise (offsets 1000, 1001, ...)"}
+      settings:
+        type: array
+        minItems: 2
+        items: {type: string}
+        default: ["rkc1 dt=0.001 guards 0.5/0.4 damping 1", "rkc1 dt=0.001", "rkc1 dt=0.0003", "rkc1 dt=0.0001"]
+        description: "labels of microdomains.workprecision.SETTINGS / REFERENCE; two or more steps without 'guards'/'gershgorin' make the dt -> 0 fit"
+      discard: {type: number, minimum: 0, default: 0.1, description: "time units run before a window measures"}
+      window: {type: number, exclusiveMinimum: 0, default: 0.6, description: "time units a window measures"}
+      every: {type: number, exclusiveMinimum: 0, default: 0.1, description: "snapshot interval within a window"}
+      se_cell:
+        type: object
+        additionalProperties: false
+        description: "a paper cell's standard error per observable for the bound se_cell / 5 (default: the window-noise estimate, the stricter one)"
+        properties:
+          mean: {type: number, exclusiveMinimum: 0, description: "<s>"}
+          amean: {type: number, exclusiveMinimum: 0, description: "<s>_A"}
+          a10: {type: number, exclusiveMinimum: 0, description: "A10"}
+      threads: {type: integer, minimum: 1, default: 1, description: "threads per window job"}
+      scene_threads: {type: integer, minimum: 1, default: 2, description: "threads per scene job"}

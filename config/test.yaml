@@ -34,3 +34,13 @@ figures:
     tolerance: {cells: [[1, 4]], domain: [10]}
   movies:
     snapshots: {cells: [[1, 4]], domain: [10]}
+work_precision:
+  # the study's jobs at toy size: one D = 10 scene, windows of 0.3 time units
+  domain: 10
+  scenes: 1
+  noise: 2
+  settings: ["rkc1 dt=0.001 guards 0.5/0.4 damping 1", "rkc1 dt=0.001", "rkc1 dt=0.0003"]
+  discard: 0.1
+  window: 0.3
+  every: 0.1
+  scene_threads: 1

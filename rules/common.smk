@@ -6,6 +6,7 @@ from pathlib import Path
 import yaml
 
 from microdomains import workflow as wf
+from microdomains import workprecision as wpstudy
 
 # Validate once, before any job: a bad key or value stops the run with a message naming the
 # key, the value and the allowed range (microdomains.workflow.ConfigError).
@@ -172,8 +173,63 @@ BENCHMARK_TABLES = sorted(str(p) for p in (Path(workflow.basedir) / "benchmarks"
                           .glob("*.md"))
 
 
+# --- work-precision study (rules/workprecision.smk) --------------------------------------
+WP = CONFIG.get("work_precision")
+WP_DIR = f"{OUT}/work_precision"
+WP_CODE = code("sim/*.py", "shapes.py", "contact.py", "_jit.py", "clusters.py", "stats.py",
+               "workprecision.py", "cli/workprecision.py")
+# what a scene / a window depends on (params: a change reruns them)
+WP_SCENE = ({k: wf.fmt(WP[k]) for k in ("P", "a_d", "domain", "E")} if WP else {})
+WP_WINDOW = ({k: wf.fmt(WP[k]) for k in ("discard", "window", "every")} if WP else {})
+WP_SE_CELL = (f"--se-cell '{json.dumps(WP['se_cell'], sort_keys=True)}'"
+              if WP and WP.get("se_cell") else "")
+WP_LABELS = {wpstudy.setting_slug(x): x for x in (WP["settings"] if WP else [])}
+
+
+def wp_label(slug):
+    if slug not in WP_LABELS:
+        raise ValueError(f"work-precision setting {slug!r} is not in work_precision.settings "
+                         f"of run '{RUN}' (configured: {sorted(WP_LABELS.values())})")
+    return WP_LABELS[slug]
+
+
+def wp_window_files():
+    if not WP:
+        return []
+    return [f"{WP_DIR}/windows/{slug}/seed{s}_rng{wpstudy.RNG_OFFSET + k}.json"
+            for slug in WP_LABELS for s in range(1, WP["scenes"] + 1)
+            for k in range(WP["noise"])]
+
+
+def wp_mem_mb(wildcards, attempt):
+    return int(800 + 0.05 * n_agents_estimate(WP["domain"], WP["a_d"])) * attempt
+
+
+def _wp_minutes(evals, threads):
+    """Minutes at 3x the measured 0.5 us per agent-evaluation on one thread."""
+    n = n_agents_estimate(WP["domain"], WP["a_d"])
+    return int(10 + 3 * 0.5e-6 * n * evals / 60 / threads)
+
+
+def wp_scene_runtime(wildcards, attempt):
+    """Growth to the full disk: like a cell of scene_time() time units at the default step."""
+    per_time = 6000.0 * (WP["E"] / 1e4) ** (1 / 3) * (WP["domain"] / 40) ** (1 / 3)
+    return _wp_minutes(wpstudy.scene_time(WP["domain"]) * per_time,
+                       WP["scene_threads"]) * attempt
+
+
+def wp_window_runtime(wildcards, attempt):
+    """A window at its step: rkc1 evaluations per time unit grow like dt^(-1/2) below 1e-3
+    (measured 30 000 at dt = 1e-3 and 60 000 at 1e-4, D = 150), here taken as that bound."""
+    dt = wpstudy.setting_dt(wp_label(wildcards.setting))
+    per_time = (6000.0 * (WP["E"] / 1e4) ** (1 / 3) * (WP["domain"] / 40) ** (1 / 3)
+                * max(1.0, (1e-3 / dt) ** 0.5))
+    return _wp_minutes((WP["discard"] + WP["window"]) * per_time, WP["threads"]) * attempt
+
+
 def all_targets():
-    return ([f"{OUT}/figures/{f}.pdf" for f in FIGURES] + movie_files()
+    wp = [f"{WP_DIR}/report.md", f"{OUT}/figures/wp_criterion.pdf"] if WP else []
+    return wp + ([f"{OUT}/figures/{f}.pdf" for f in FIGURES] + movie_files()
             + [f"{OUT}/tables/fits.csv", f"{OUT}/tables/phase.csv",
                f"{OUT}/benchmarks/tables.html"]
             + [f"{OUT}/figures/{f}.pdf" for f in BENCHMARK_FIGURES])

@@ -234,4 +234,53 @@ def test_contact_effect_is_the_seed_paired_difference_to_the_fine_step():
 def test_cli_offers_every_work_precision_figure():
     from microdomains.cli.figures import WP_NAMES
 
-    assert WP_NAMES == wp.NAMES
+    assert WP_NAMES == wp.NAMES + wp.REPORT_NAMES
+
+
+def _report(tmp_path):
+    """A report.json of microdomains.workprecision.assess on synthetic windows."""
+    import json
+
+    from microdomains import workprecision as study
+
+    rng = np.random.default_rng(5)
+    recs = []
+    for lab, bias in (("rkc1 dt=0.001", 0.0), ("rkc1 dt=0.0003", 0.0),
+                      (study.DEFAULT_SETTING, 0.0), ("rkc1 dt=0.001 guards 1/0.4", 0.05)):
+        for seed in (1, 2):
+            for k in range(4):
+                rec = {"setting": lab, "seed": seed, "rng": 1000 + k, "rejected_steps": 0,
+                       "wall_per_time": 50.0 / study.setting_dt(lab) ** 0.5 * 1e-2,
+                       "rhs_per_time": 1e4}
+                for o in study.OBS:
+                    rec[o] = 4.7 + bias + 0.01 * rng.standard_normal()
+                recs.append(rec)
+    res = study.assess(recs, 0.6, {"mean": 0.02, "amean": 0.02, "a10": 0.02})
+    res["meta"] = {"P": 1.0, "a_d": 4.0, "domain": 150.0, "windows": len(recs)}
+    path = tmp_path / "report.json"
+    path.write_text(json.dumps(res))
+    return path, res
+
+
+def test_criterion_figure_draws_every_setting_with_the_bound(tmp_path):
+    path, res = _report(tmp_path)
+    out = tmp_path / "wp_criterion.pdf"
+    assert wp.render("wp_criterion", out, input=path) == [out, out.with_suffix(".png")]
+    assert out.read_bytes()[:5] == b"%PDF-"
+    with style.theme():
+        fig = wp.make("wp_criterion", path)
+        assert len(fig.axes) == 2
+        for ax, obs in zip(fig.axes, ("mean", "amean"), strict=True):
+            assert ax.get_xscale() == "log" and ax.get_yscale() == "log"
+            bounds = [ln.get_ydata()[0] for ln in ax.lines if ln.get_linestyle() == "--"]
+            assert bounds == [pytest.approx(res["bound"][obs])]
+        labels = [t.get_text() for t in fig.legends[0].get_texts()]
+        assert sorted(labels) == sorted(r["setting"] for r in res["rows"])
+        plt.close(fig)
+
+
+def test_criterion_figure_without_a_report_says_how_to_make_it(tmp_path):
+    with pytest.raises(MissingData) as err:
+        wp.render("wp_criterion", tmp_path / "x.pdf", input=tmp_path / "nope.json")
+    assert "snakemake" in str(err.value) and "wp_report" in str(err.value)
+    assert not (tmp_path / "x.pdf").exists()

@@ -588,25 +588,3 @@ def test_rkc_stage_pass_equals_the_numpy_recursion_bitwise(order2):
     disp, rot = _extent(yp, ypp)
     assert disp == np.sqrt(np.max((yp[0] - ypp[0]) ** 2 + (yp[1] - ypp[1]) ** 2))
     assert rot == np.max(np.abs(yp[2] - ypp[2]))
-
-
-def test_d150_study_default_setting_is_what_the_package_defaults_run():
-    """benchmarks/work_precision_d150.py measures the default under the label DEFAULT_SETTING;
-    its integrator, step and guards must be Params()'s and the integrator's, or the README's
-    numbers describe another setting."""
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "work_precision_d150.py"
-    spec = importlib.util.spec_from_file_location("_wp_d150", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    _, name, kw, overrides = next(s for s in mod.SETTINGS if s[0] == mod.DEFAULT_SETTING)
-    p = Params()
-    assert (name, kw) == (p.integrator, {"dt": p.dt})
-    integ = make_integrator(p)
-    assert overrides, "the default setting must state its guards"
-    for attr, value in overrides.items():
-        assert getattr(integ, attr) == value, attr
-    # the points of the dt -> 0 fit pin other guards, so they are not the default
-    assert mod.GUARDS_FIT["damping"] != integ.damping

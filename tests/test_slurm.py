@@ -38,6 +38,9 @@ pytestmark = [pytest.mark.slurm, pytest.mark.workflow, pytest.mark.slow]
 
 CLUSTER_SCRIPT = ROOT / "tests" / "slurm" / "local_cluster.sh"
 SLURM_PROFILE = ROOT / "profiles" / "slurm"
+#: work-precision windows per SLURM job in the test-config run (the profile's 8 would ask
+#: for more CPUs than the one-node test cluster of a 2-core machine has)
+TEST_WINDOWS_PER_JOB = 2
 DEFAULT_PROFILE = ROOT / "profiles" / "default"
 EXIT_UNSUPPORTED = 77  # local_cluster.sh: "no cluster possible here" -> skip
 START_TIMEOUT_S = 900  # includes apt-get on a fresh machine
@@ -370,8 +373,10 @@ def test_config_on_slurm(slurm_cluster: Cluster, workflow_run: Path,
 
     Requests the local run (``workflow_run``) first, so both share a warm numba cache."""
     workdir = tmp_path_factory.mktemp("workflow_slurm")
+    # the test node has nproc CPUs: pack only as many one-thread windows per job as fit
     proc = _snakemake(slurm_cluster, workdir, ROOT / "Snakefile", "--configfile",
-                      str(TEST_CONFIG))
+                      str(TEST_CONFIG), "--group-components", "cell=1",
+                      f"windows={TEST_WINDOWS_PER_JOB}")
     (workdir / "snakemake.out").write_text(_log(proc))  # for a look after the tests
     if proc.returncode != 0:
         logs = sorted((workdir / "results").rglob("*.log")) + sorted(
@@ -399,6 +404,18 @@ def test_test_config_on_slurm_reproduces_the_local_run(test_config_on_slurm: Wor
                 assert cluster.attrs["seed"] == local.attrs["seed"], name
             # same data; attributes (wall time, host, ...) may differ
             xr.testing.assert_equal(cluster.load(), local.load())
+    # the work-precision windows: the same records (wall times and thread counts aside)
+    windows = sorted(str(p.relative_to(workflow_run))
+                     for p in workflow_run.glob("results/test/work_precision/windows/*/*.json"))
+    assert windows and windows == sorted(
+        str(p.relative_to(slurm_dir))
+        for p in slurm_dir.glob("results/test/work_precision/windows/*/*.json"))
+    for name in windows:
+        local, cluster = (json.loads((d / name).read_text()) for d in (workflow_run, slurm_dir))
+        for rec in (local, cluster):
+            rec.pop("wall_per_time")
+            rec.pop("threads")
+        assert cluster == local, name
     # and every figure/movie/table was produced
     for sub in ("figures", "movies", "tables"):
         local = sorted(p.name for p in (workflow_run / "results/test" / sub).iterdir())
@@ -414,12 +431,17 @@ def test_test_config_jobs_request_what_their_rules_declare(
     assert ran == set(declared), set(declared) ^ ran  # every job went through SLURM
     for job in jobs:
         _check_job_resources(job, declared)
-    # the grouping is in effect: a cell's analyses ride in its simulation's job
+    # the grouping is in effect: a cell's analyses ride in its simulation's job, and the
+    # work-precision windows go up to group-components at a time
     grouped = [j for j in jobs if len(j.members) > 1]
-    assert grouped and all(any(m.startswith("simulate:") for m in j.members) for j in grouped)
+    cells = [j for j in grouped if any(m.startswith("simulate:") for m in j.members)]
+    windows = [j for j in grouped if j not in cells]
+    assert cells and all(all(m.startswith("wp_window:") for m in j.members) for j in windows)
     n_cells = sum(m.startswith("simulate:") for m in ran)
     assert len(jobs) == len(ran) - (sum(len(j.members) for j in grouped) - len(grouped))
-    assert len(grouped) == n_cells
+    assert len(cells) == n_cells
+    n_windows = sum(m.startswith("wp_window:") for m in ran)
+    assert n_windows and len(windows) == -(-n_windows // TEST_WINDOWS_PER_JOB)
 
 
 # --- the cluster script itself ---------------------------------------------------------------
@@ -487,8 +509,13 @@ def test_paper_config_dry_run_submits_one_job_per_cell_with_its_analyses(tmp_pat
     assert sum(rule_jobs.values()) == stats["total"] - stats["all"]
     singles = {k: v for k, v in submissions.items() if not k.startswith("group ")}
     assert singles == {k: stats[k] for k in singles}
+    # the work-precision windows go 8 to a job
+    per_job = yaml.safe_load((SLURM_PROFILE / "config.yaml").read_text())[
+        "group-components"]["windows"]
+    assert "wp_window" not in submissions
+    assert submissions["group windows"] == -(-stats["wp_window"] // per_job)
     assert sum(submissions.values()) == stats["total"] - stats["all"] - stats["analyse"] - \
-        stats.get("tolerance_sweep", 0)
+        stats.get("tolerance_sweep", 0) - stats["wp_window"] + submissions["group windows"]
 
 
 def test_slurm_profile_leaves_partition_and_account_to_the_site():

@@ -135,6 +135,8 @@ def test_paper_config_dry_run_job_counts(tmp_path):
     assert counts["tolerance_sweep"] == 9  # 3 cells x 3 replicates (Supp. Fig. 5)
     assert counts["figure"] == 8 and counts["movie"] == 5
     assert counts["aggregate"] == 1 and counts["master"] == 1
+    # the work-precision study: 2 scenes x 400 noise replicates x 4 settings, one report
+    assert counts["wp_scene"] == 2 and counts["wp_window"] == 3200 and counts["wp_report"] == 1
 
 
 def test_default_config_dry_run_job_counts(tmp_path):
@@ -143,6 +145,7 @@ def test_default_config_dry_run_job_counts(tmp_path):
     counts = _job_counts(proc.stdout)
     # 5 P x 6 a_d at D = 25 (30) + Fig. 3C's three a_d at D = 15 (3)
     assert counts["simulate"] == 33 and counts["figure"] == 8 and counts["movie"] == 5
+    assert "wp_window" not in counts  # no work_precision section: not run
 
 
 def test_bad_config_stops_before_any_job(tmp_path):

@@ -43,7 +43,11 @@ groups:
   simulate: cell
   analyse: cell
   tolerance_sweep: cell
+  # the work-precision windows (one thread, minutes each; 3200 in config/paper.yaml)
+  wp_window: windows
 # one cell per SLURM job. k > 1 packs k cells into one job, but Snakemake runs them side by
 # side: the job then asks for k times the CPUs and memory (capped only by --cores/--resources).
+# Windows: 8 side by side per job (8 CPUs; runtime: the sum of theirs, a safe upper bound).
 group-components:
   cell: 1
+  windows: 8

@@ -162,7 +162,26 @@ def validate_config(config: dict, schema: dict | None = None) -> dict:
             )
     if problems:
         raise ConfigError("invalid run config:\n  - " + "\n  - ".join(problems))
-    return _fill_defaults(cfg, schema, schema)
+    cfg = _fill_defaults(cfg, schema, schema)
+    wp = cfg.get("work_precision")
+    if wp is not None:
+        from .workprecision import check_settings, is_variant
+
+        try:
+            check_settings(wp["settings"])
+        except ValueError as exc:
+            raise ConfigError(f"invalid run config:\n  - config key 'work_precision.settings': "
+                              f"{exc}") from None
+        n_fit = sum(not is_variant(x) for x in wp["settings"])
+        if n_fit * wp["scenes"] * wp["noise"] < wp["scenes"] + 2:
+            raise ConfigError("invalid run config:\n  - config key 'work_precision.noise' = "
+                              f"{wp['noise']}: the dt -> 0 fit needs a degree of freedom; with "
+                              f"{n_fit} fit settings and {wp['scenes']} scene(s) use noise >= 2")
+        if wp["every"] > wp["window"]:
+            raise ConfigError(f"invalid run config:\n  - config key 'work_precision.every' = "
+                              f"{wp['every']}: must be <= work_precision.window ({wp['window']})")
+        wp.setdefault("E", cfg["model"]["E"])
+    return cfg
 
 
 def load_config(path: str | Path) -> dict:

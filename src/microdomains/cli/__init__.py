@@ -22,6 +22,7 @@ SUBCOMMANDS: dict[str, str] = {
     "aggregate": "microdomains.cli.aggregate",
     "master": "microdomains.cli.master",
     "figures": "microdomains.cli.figures",
+    "workprecision": "microdomains.cli.workprecision",
 }
 
 

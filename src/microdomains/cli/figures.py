@@ -15,10 +15,10 @@ from __future__ import annotations
 
 HELP = "draw a paper figure (PDF + PNG) or a movie from the workflow's results"
 
-#: work-precision figures drawn from benchmark results (microdomains.figures.workprecision)
-#: (a literal, so that the CLI does not import matplotlib to parse its arguments; equal to
-#: microdomains.figures.workprecision.NAMES, tested)
-WP_NAMES = ("wp_integrators", "wp_master", "wp_contact")
+#: work-precision figures drawn from benchmark results or from a run's work-precision report
+#: (microdomains.figures.workprecision; a literal, so that the CLI does not import matplotlib
+#: to parse its arguments; equal to its NAMES + REPORT_NAMES, tested)
+WP_NAMES = ("wp_integrators", "wp_master", "wp_contact", "wp_criterion")
 NAMES = ("fig1", "fig2", "fig3", "fig4", "fig5", "fig6", "supp4", "supp5", *WP_NAMES, "movie")
 
 

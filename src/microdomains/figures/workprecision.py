@@ -31,8 +31,11 @@ Contract
   per time unit that turn some agent by more than the 0.05 rad clustering tolerance; panel
   C: <s> itself per setting (mean over seeds +- standard error), so the contact model's own
   effect on the observable is visible beside its integration error.
-- :func:`render` draws one of :data:`NAMES` under the one figure style and writes PDF + PNG
-  (:func:`microdomains.figures.style.save`).
+- ``wp_criterion`` (:func:`make_wp_criterion`, from a workflow run's
+  ``results/<run>/work_precision/report.json``, rule wp_report): issue 9's criterion per
+  setting, |err| +- 2 se against the wall time per time unit, with the bound se_cell / 5.
+- :func:`render` draws one of :data:`NAMES` or :data:`REPORT_NAMES` under the one figure
+  style and writes PDF + PNG (:func:`microdomains.figures.style.save`).
 - No simulator, integrator or benchmark code is imported: only the json files.
 """
 
@@ -55,14 +58,24 @@ DEFAULT_INPUTS = {
     "wp_integrators": RESULTS_DIR / "work_precision.json",
     "wp_master": RESULTS_DIR / "master.json",
     "wp_contact": RESULTS_DIR / "contact_control.json",
+    # made by the workflow, not committed: the paper run's report by default
+    "wp_criterion": Path("results/paper/work_precision/report.json"),
 }
 #: figure name -> script (relative to the repository root) that writes its input
 PRODUCERS = {
     "wp_integrators": "benchmarks/work_precision.py",
     "wp_master": "benchmarks/bench_master.py",
     "wp_contact": "benchmarks/contact_control.py",
+    "wp_criterion": "rules/workprecision.smk",
 }
-NAMES = tuple(DEFAULT_INPUTS)
+#: how to make an input that no benchmark script writes
+MAKE_HINTS = {
+    "wp_criterion": "snakemake --configfile config/paper.yaml "
+                    "results/paper/work_precision/report.md (rule wp_report)",
+}
+#: the figures of committed benchmark results; REPORT_NAMES: of results the workflow makes
+NAMES = ("wp_integrators", "wp_master", "wp_contact")
+REPORT_NAMES = ("wp_criterion",)
 
 #: settings of the Richardson reference (Euler dt and dt/2), labelled as the script labels them
 #: (benchmarks/work_precision.py REF_PAIR); reference = 2 * fine - coarse
@@ -96,10 +109,14 @@ def load(name: str, path: str | Path | None = None) -> dict:
     """
     if name not in DEFAULT_INPUTS:
         raise ValueError(f"unknown work-precision figure {name!r}; choose one of "
-                         f"{', '.join(NAMES)}")
+                         f"{', '.join(NAMES + REPORT_NAMES)}")
     path = Path(path) if path is not None else DEFAULT_INPUTS[name]
     if not path.exists():
         script = PRODUCERS[name]
+        if name in MAKE_HINTS:
+            raise MissingData(f"{name} needs {path}: it does not exist (written by {script}). "
+                              f"Make it with `{MAKE_HINTS[name]}`, or pass an existing "
+                              "report.json with --input.")
         raise MissingData(
             f"{name} needs the benchmark result {path}: it does not exist (written by "
             f"{script}). Make it with `python {script}` in the repository root (it writes "
@@ -463,8 +480,76 @@ def make_wp_contact(path: str | Path | None = None, data: dict | None = None):
     return fig
 
 
+#: verdict of microdomains.workprecision.verdict -> marker fill
+VERDICT_FILL = {"met": "full", "not shown": "none", "not met": "x"}
+CRITERION_OBS = (("mean", r"$\langle s\rangle$"), ("amean", r"$\langle s\rangle_A$"))
+
+
+def make_wp_criterion(path: str | Path | None = None, data: dict | None = None):
+    """Figure ``wp_criterion`` from a work-precision report (``report.json`` of rule
+    wp_report, :func:`microdomains.workprecision.assess`): one panel per observable
+    (<s>, <s>_A) of |err| against the wall time per time unit of each setting's windows,
+    error bars 2 se (the verdict's), the bound se_cell / 5 as a dashed line; filled = met,
+    open = not shown, cross = not met; settings of the dt -> 0 fit joined by a line."""
+    import matplotlib.pyplot as plt
+
+    if data is None:
+        data = load("wp_criterion", path)
+    _require_keys(data, ("rows", "bound", "se_cell"), "the report", "wp_criterion")
+    rows = data["rows"]
+    if not rows:
+        raise ValueError("the report has no settings (no windows?); rerun rule wp_report")
+    for i, r in enumerate(rows):
+        _require_keys(r, ("setting", "wall_per_time", "variant", "err_mean", "se_mean",
+                          "verdict_mean"), f"report rows[{i}]", "wp_criterion")
+    meta = data.get("meta", {})
+    fig, axes = plt.subplots(1, len(CRITERION_OBS), figsize=style.figsize("page", 0.36),
+                             squeeze=False,
+                             gridspec_kw={"wspace": 0.3, "left": 0.08, "right": 0.99,
+                                          "top": 0.80, "bottom": 0.17})
+    colours = {r["setting"]: style.PALETTE[k % len(style.PALETTE)]
+               for k, r in enumerate(rows)}
+    for k, (ax, (obs, label)) in enumerate(zip(axes[0], CRITERION_OBS, strict=True)):
+        bound = float(data["bound"][obs])
+        ys = []
+        fit = sorted((r for r in rows if not r["variant"]), key=lambda r: r["wall_per_time"])
+        ax.plot([r["wall_per_time"] for r in fit],
+                [max(abs(r[f"err_{obs}"]), 0.1 * bound) for r in fit],
+                color="#999999", lw=0.6, zorder=1)
+        for r in rows:
+            err, se = abs(r[f"err_{obs}"]), r[f"se_{obs}"]
+            y = max(err, 0.1 * bound)
+            ys += [y + 2 * se]
+            c = colours[r["setting"]]
+            fill = VERDICT_FILL.get(r[f"verdict_{obs}"], "none")
+            marker = "x" if fill == "x" else ("s" if r["variant"] else "o")
+            lo = min(2 * se, y - 0.1 * bound)
+            ax.errorbar([r["wall_per_time"]], [y], yerr=[[max(lo, 0.0)], [2 * se]],
+                        fmt=marker, color=c, ms=4, mfc=c if fill == "full" else "none",
+                        elinewidth=0.8, zorder=3, label=r["setting"] if k == 0 else None)
+        ax.axhline(bound, color="k", lw=0.7, ls="--", zorder=2)
+        ax.text(0.02, bound, r" se$_\mathrm{cell}$/5", transform=ax.get_yaxis_transform(),
+                va="bottom", fontsize=6)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_ylim(0.1 * bound, 1.5 * max(ys + [bound]))
+        ax.set_xlabel(WALL_LABEL)
+        ax.set_ylabel(f"|error| of {label}")
+        ax.set_title(f"{label}: {data.get('se_cell_source', '')} se$_\\mathrm{{cell}}$ "
+                     f"{data['se_cell'][obs]:.2g}")
+        style.log_minor_off(ax)
+        style.panel_label(ax, "AB"[k], x=-0.1, y=1.02)
+    where = ", ".join(f"{name} = {meta[key]:g}" for key, name in
+                      (("P", r"$\mathcal{P}$"), ("a_d", "$a_d$"), ("domain", "$D$")) if key in meta)
+    fig.legend(loc="upper center", ncol=min(len(rows), 4), fontsize=6,
+               bbox_to_anchor=(0.5, 1.0), columnspacing=1.0, handletextpad=0.3,
+               title=f"{where}; {meta.get('windows', '?')} windows (2 s.e. bars; filled = "
+                     "met, open = not shown, x = not met)", title_fontsize=6)
+    return fig
+
+
 MAKERS = {"wp_integrators": make_wp_integrators, "wp_master": make_wp_master,
-          "wp_contact": make_wp_contact}
+          "wp_contact": make_wp_contact, "wp_criterion": make_wp_criterion}
 
 
 def make(name: str, path: str | Path | None = None):
@@ -472,7 +557,7 @@ def make(name: str, path: str | Path | None = None):
     repository's benchmark result)."""
     if name not in MAKERS:
         raise ValueError(f"unknown work-precision figure {name!r}; choose one of "
-                         f"{', '.join(NAMES)}")
+                         f"{', '.join(NAMES + REPORT_NAMES)}")
     return MAKERS[name](path)
 
 
@@ -492,7 +577,7 @@ def render(name: str, out: str | Path, *, input: str | Path | None = None) -> li
 
     if name not in MAKERS:
         raise ValueError(f"unknown work-precision figure {name!r}; choose one of "
-                         f"{', '.join(NAMES)}")
+                         f"{', '.join(NAMES + REPORT_NAMES)}")
     data = load(name, input)  # before drawing: a missing file writes nothing
     with style.theme():
         fig = MAKERS[name](data=data)
