@@ -70,6 +70,12 @@ SETTINGS = [
     ("rkc1 dt=0.001 guards 0.5/0.4 damping 1", "rkc1", {"dt": 1e-3}, GUARDS_DEFAULT),
     ("rkc1 dt=0.001 guards 0.5/0.4 damping 0.5", "rkc1", {"dt": 1e-3},
      {"rotation_guard": 0.5, "displacement_guard_over_w": 0.4, "damping": 0.5}),
+    # the default with a smaller margin on the spectral estimate (1.05 instead of 1.2: ~6 %
+    # fewer stages), and also refreshed half as often (the estimate is ~2 % of a step)
+    ("rkc1 dt=0.001 guards 0.5/0.4 damping 1 safety 1.05", "rkc1", {"dt": 1e-3},
+     {**GUARDS_DEFAULT, "RHO_SAFETY": 1.05}),
+    ("rkc1 dt=0.001 guards 0.5/0.4 damping 1 safety 1.05 refresh 20", "rkc1", {"dt": 1e-3},
+     {**GUARDS_DEFAULT, "RHO_SAFETY": 1.05, "RHO_REFRESH_STEPS": 20}),
     # the default's guards and damping at twice the step: measured biased and rejected
     ("rkc1 dt=0.002 guards 0.5/0.4 damping 1", "rkc1", {"dt": 2e-3}, GUARDS_DEFAULT),
     ("rkc1 dt=0.0003", "rkc1", {"dt": 3e-4}, GUARDS_FIT),
