@@ -481,6 +481,10 @@ def main(argv=None) -> int:
     for seed in (args.seeds if args.phase in ("windows", "all") else []):
         scene = load_scene(1.0, 150.0, args.E, seed)
         print(f"scene seed {seed}: N = {scene.n_alive}, t = {scene.t:.2f}", file=sys.stderr)
+        # before any work: new windows must come from the scene the json's windows came from
+        # (the stored ones predate digests, and this machine's scene files were regrown since)
+        wp.check_one_scene_per_seed(data["windows"] + [
+            {"seed": seed, "scene_digest": wp.scene_digest(scene)}])
         for setting, rng in ((s, o) for o in args.rng for s in chosen):
             rec = wp.window(1.0, 4.0, 150.0, args.E, seed, scene, setting[0], args.discard,
                             args.window, args.every, rng, edges)
@@ -513,4 +517,8 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    try:
+        raise SystemExit(main())
+    except (ValueError, FileNotFoundError) as exc:  # bad input: the message, not a traceback
+        print(f"error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None

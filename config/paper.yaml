@@ -14,7 +14,7 @@ integrator:
   # rkc1 at dt = 1e-3 (damping eps = 1, step guards 0.5 rad / 0.4 w: integrators.py): at
   # D = 150 its windows agree with the dt -> 0 fit of all rkc1 windows (err <s> = -0.002 +-
   # 0.011; benchmarks/results/work_precision_d150.md), 67-97 s per time unit on 2 threads,
-  # 7.1-9.1x below explicit Euler at its stability limit (four cost runs); twice the step
+  # 7.1-9.1x below explicit Euler at its stability limit (five cost runs); twice the step
   # (2e-3) is biased there (<s> -0.024 +- 0.011). Whether its error is below a fifth of a
   # paper cell's uncertainty at D = 150 is the `work_precision` study below. A t = 30 cell took 35.6 min on 2 threads
   # at 936a971 and 29.1 min at ea84334 (benchmarks/results/paper_cell.md).
@@ -60,7 +60,9 @@ work_precision:
   # that window noise (sigma_w = 0.023) and no bias: 400 windows per setting give the default
   # se 0.0016 (2 se ~ the bound: undecided), 800 give ~0.0011 (decided unless |bias| > 0.001).
   # The report prints the windows still needed at its own estimate. Cost: a window is ~2.5
-  # min (default) to ~8 min (dt = 1e-4) on one thread; ~220 core-hours in all.
+  # min (default) to ~8 min (dt = 1e-4) on one thread; ~220 core-hours in all. To decide the
+  # cheaper "rkc1 dt=0.001 guards 0.5/0.4 damping 1 safety 1.05" (10.1x below Euler in cost
+  # run 5) as well, add it here (+800 windows).
   P: 1
   a_d: 4
   domain: 150

@@ -92,6 +92,12 @@ def test_dt_fit_refuses_windows_of_two_scenes_with_one_seed():
         r["scene_digest"] = "a" if i % 2 else "b"
     with pytest.raises(ValueError, match="different scenes"):
         wp.dt_fit(recs)
+    for r in recs[1:]:  # records from before digests are one unknown scene
+        r.pop("scene_digest")
+    with pytest.raises(ValueError, match="unknown"):
+        wp.dt_fit(recs)
+    recs[0].pop("scene_digest")
+    assert wp.dt_fit(recs)["n_windows"] == len(recs)
 
 
 def test_dt_fit_refuses_a_single_step():

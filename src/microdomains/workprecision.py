@@ -308,18 +308,19 @@ def window(P: float, a_d: float, domain: float, E: float, seed: int, scene: Stat
 
 
 # --- statistics -----------------------------------------------------------------------------
-def _check_one_scene_per_seed(windows: list[dict]) -> None:
-    """The fit keys scenes by seed: windows of one seed must share one scene (by digest;
-    records without one, from before digests, are not checked)."""
+def check_one_scene_per_seed(windows: list[dict]) -> None:
+    """The fit keys scenes by seed: windows of one seed must share one scene, by
+    :func:`scene_digest` (records from before digests count as one unknown scene: they may
+    be pooled with each other, not with records that carry a digest)."""
     by: dict[int, set] = {}
     for r in windows:
-        if "scene_digest" in r:
-            by.setdefault(r["seed"], set()).add(r["scene_digest"])
+        by.setdefault(r["seed"], set()).add(r.get("scene_digest", "unknown"))
     mixed = {s: sorted(d) for s, d in by.items() if len(d) > 1}
     if mixed:
         raise ValueError(f"windows of scene seed(s) {sorted(mixed)} come from different scenes "
-                         f"(digests {mixed}): a regrown scene needs new windows of every "
-                         "setting; remove the old windows or keep them apart")
+                         f"(digests {mixed}; 'unknown' = a record from before digests): a "
+                         "regrown scene needs new windows of every setting; remove the old "
+                         "windows or keep them apart")
 
 
 def dt_fit(windows: list[dict]) -> dict:
@@ -328,7 +329,7 @@ def dt_fit(windows: list[dict]) -> dict:
     uses every window. Returns per observable b, se(b), the residual std sigma_w (the noise
     of one window), the reference a_seed, its covariance and the degrees of freedom;
     ``ValueError`` when the fit is underdetermined (fewer than two steps, no residual)."""
-    _check_one_scene_per_seed(windows)
+    check_one_scene_per_seed(windows)
     recs = [r for r in windows if not is_variant(r["setting"])]
     seeds = sorted({r["seed"] for r in recs})
     dts = np.array([setting_dt(r["setting"]) for r in recs])
