@@ -91,6 +91,13 @@ def _history(path: Path) -> list[dict]:
     return list(old.get("history", [])) + [_summary(old)]
 
 
+def wp_default_dt() -> float:
+    """The default setting's step (the label's dt)."""
+    from microdomains.workprecision import setting_dt
+
+    return setting_dt(DEFAULT_SETTING)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=1)
@@ -135,6 +142,20 @@ def main(argv=None) -> int:
                                              "aw_mean_size": est["amean"]},
            "default_error": {k: {"err": e, "err_se": s, "se_cell_over_5": se_cell[o] / 5}
                              for k, (o, e, s) in crit.items()}}
+    # the floor of any first-order stabilized explicit method at this step: a Chebyshev
+    # polynomial of degree s is stable on [-beta, 0] with beta <= 2 s^2, so a step of dt
+    # needs s >= sqrt(dt lambda_max / 2) force evaluations, i.e. sqrt(lambda_max / (2 dt))
+    # per time unit; at the default's cost per evaluation the cell takes its wall time times
+    # floor / (the default's evaluations per time unit), both at the full disk's lambda_max
+    lam = float(wp["euler"][0]["lambda_max"])
+    dt = float(wp_default_dt())
+    floor_per_time = math.sqrt(lam / (2.0 * dt))
+    floor_min = wall / 60.0 * floor_per_time / row["rhs_per_time"]
+    out["explicit_floor"] = {
+        "lambda_max": lam, "dt": dt, "rhs_per_time_floor": floor_per_time,
+        "rhs_per_time_default": row["rhs_per_time"], "cell_minutes_floor": floor_min,
+        # the floor falls like dt^(-1/2): the step at which it would reach the target
+        "dt_for_target": dt * (floor_min / TARGET_MINUTES) ** 2}
     # a rerun on the same trajectory (re-analysed, not re-simulated) is not a new cell
     out["history"] = [h for h in _history(RESULTS / "paper_cell.json") if h != _summary(out)]
     with atomic_path(RESULTS / "paper_cell.json") as tmp:
@@ -162,6 +183,17 @@ def main(argv=None) -> int:
         ok = abs(e) + 2 * s < se_cell[o] / 5
         L.append(f"- {o}: err = {e:+.3g} +- {s:.2g} against se_cell / 5 = {se_cell[o] / 5:.3g}: "
                  + ("met (|err| + 2 se below)" if ok else "not resolved (|err| + 2 se above)"))
+    fl = out["explicit_floor"]
+    L += ["", f"Floor of any first-order stabilized explicit method (beta(s) <= 2 s^2) at dt = "
+          f"{fl['dt']:g} and the full disk's lambda_max = {fl['lambda_max']:.3g} "
+          "(work_precision_d150.json): >= sqrt(lambda_max / (2 dt)) = "
+          f"{fl['rhs_per_time_floor']:.0f} force evaluations per time unit, against the "
+          f"default's {fl['rhs_per_time_default']:.0f} (its windows: damping, margin, "
+          f"rejections). At the default's cost per evaluation the cell would take >= "
+          f"{fl['cell_minutes_floor']:.1f} min (target {TARGET_MINUTES:g}); the floor reaches "
+          f"the target only at dt >= {fl['dt_for_target']:.2g}, where dt = 2e-3 is already "
+          "biased (work_precision_d150.md), or with a force evaluation "
+          f"{fl['cell_minutes_floor'] / TARGET_MINUTES:.1f}x faster."]
     L += ["", "Every cell so far (the same cell and config; wall times depend on the host, which "
           "changed between sessions):", "",
           "| code | threads | wall min | force evaluations | steps | rejected |",
