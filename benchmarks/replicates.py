@@ -59,7 +59,10 @@ SETTINGS = {"default": ({}, {}),
             "reference dt=1e-4": ({"dt": 1e-4}, {}),
             "dt=2e-3": ({"dt": 2e-3}, {}),
             "dt=4e-3": ({"dt": 4e-3}, {}),
-            "dt=8e-3": ({"dt": 8e-3}, {})}
+            "dt=8e-3": ({"dt": 8e-3}, {}),
+            # the default with a margin of 1.05 on the spectral estimate (RHO_SAFETY; 1.2 in
+            # the default): ~6 % fewer force evaluations at D = 150 (work_precision_d150.md)
+            "margin 1.05": ({}, {"RHO_SAFETY": 1.05})}
 REFERENCE = "reference dt=1e-4"
 OBS = ("mean_size", "aw_mean_size")
 #: snapshot interval of the cells (time units), as the workflow
