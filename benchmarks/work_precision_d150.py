@@ -54,26 +54,29 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from microdomains import criterion
 from microdomains import workprecision as wp
 from microdomains.clusters import DEFAULT_TOLERANCE
+from microdomains.criterion import (  # noqa: F401  (re-exported for paper_cell)
+    PAPER_REPLICATES,
+    PAPER_STATIONARY,
+    paper_cell_uncertainty,
+)
 from microdomains.provenance import atomic_path, code_version
 from microdomains.sim import Params
 from microdomains.sim.integrators import spectral_estimate
 from microdomains.sim.state import State
 from microdomains.stats import log_bin_edges
-from microdomains.workprecision import (  # noqa: F401  (re-exported for paper_cell, skin, tests)
+from microdomains.workprecision import (  # noqa: F401  (re-exported for paper_cell, skin)
     DEFAULT_SETTING,
     GUARDS_FIT,
     OBS,
-    PAPER_REPLICATES,
-    PAPER_STATIONARY,
     REFERENCE,
     RNG_OFFSET,
     SETTINGS,
     copy_state,
     is_variant,
     load_state,
-    paper_cell_uncertainty,
 )
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -216,7 +219,7 @@ def paired(data: dict, label: str, base: str = PAIRED_BASE) -> dict | None:
 
 def dt_fit(data: dict) -> dict:
     """:func:`microdomains.workprecision.dt_fit` of the json's windows."""
-    return wp.dt_fit(data["windows"])
+    return criterion.dt_fit(data["windows"])
 
 
 def summarise(data: dict) -> list[dict]:
@@ -242,7 +245,7 @@ def summarise(data: dict) -> list[dict]:
         for k in OBS:
             row[k] = float(np.mean([r[k] for r in recs]))
             # this setting's own windows against the fitted dt -> 0 values of their seeds
-            dev, se_dev = wp.deviation(fit, recs, k)
+            dev, se_dev = criterion.deviation(fit, recs, k)
             row[f"dev_{k}"] = dev
             if is_variant(lab):  # not in the fit: its deviation +- the windows' noise and
                 row[f"err_{k}"] = dev  # the fitted reference's own
@@ -269,7 +272,7 @@ def write_outputs(data: dict) -> None:
          "'window - ref' = this setting's windows minus the fitted a_seed (mean over seeds), "
          "whose scatter is the window noise sigma_w (the gershgorin and guards variants are not "
          "in the fit: their err is their own 'window - ref' +- sqrt(sigma_w^2 / windows + "
-         "the variance of the fitted reference), microdomains.workprecision.deviation). "
+         "the variance of the fitted reference), microdomains.criterion.deviation). "
          "Paper-cell uncertainty "
          "se_cell = sigma_w / "
          f"sqrt({PAPER_REPLICATES} replicates x {PAPER_STATIONARY:g} time units / window), "
@@ -483,7 +486,7 @@ def main(argv=None) -> int:
         print(f"scene seed {seed}: N = {scene.n_alive}, t = {scene.t:.2f}", file=sys.stderr)
         # before any work: new windows must come from the scene the json's windows came from
         # (the stored ones predate digests, and this machine's scene files were regrown since)
-        wp.check_one_scene_per_seed(data["windows"] + [
+        criterion.check_one_scene_per_seed(data["windows"] + [
             {"seed": seed, "scene_digest": wp.scene_digest(scene)}])
         for setting, rng in ((s, o) for o in args.rng for s in chosen):
             rec = wp.window(1.0, 4.0, 150.0, args.E, seed, scene, setting[0], args.discard,

@@ -75,7 +75,8 @@ work_precision:
   every: 0.1
   # a paper cell's se (benchmarks/results/paper_cell.md: bootstrap over one t = 30 cell /
   # sqrt(3 replicates)) times the factor by which the scatter between whole-cell replicates
-  # exceeds the bootstrap (1.36 for <s>, 1.42 for <s>_A: benchmarks/results/replicates.md)
-  se_cell: {mean: 0.0166, amean: 0.204}
+  # exceeds the bootstrap (1.34 for <s>, 1.43 for <s>_A over 96 D = 40 cells:
+  # benchmarks/results/replicates.md)
+  se_cell: {mean: 0.0163, amean: 0.206}
   threads: 1
   scene_threads: 2

@@ -54,7 +54,7 @@ rule wp_window:
 rule wp_report:
     input:
         windows=wp_window_files(),
-        code=code("workprecision.py", "cli/workprecision.py", "stats.py"),
+        code=code("criterion.py", "workprecision.py", "cli/workprecision.py"),
     output:
         json=f"{WP_DIR}/report.json",
         md=f"{WP_DIR}/report.md",

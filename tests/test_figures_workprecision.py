@@ -238,9 +238,10 @@ def test_cli_offers_every_work_precision_figure():
 
 
 def _report(tmp_path):
-    """A report.json of microdomains.workprecision.assess on synthetic windows."""
+    """A report.json of microdomains.criterion.assess on synthetic windows."""
     import json
 
+    from microdomains import criterion
     from microdomains import workprecision as study
 
     rng = np.random.default_rng(5)
@@ -255,7 +256,7 @@ def _report(tmp_path):
                 for o in study.OBS:
                     rec[o] = 4.7 + bias + 0.01 * rng.standard_normal()
                 recs.append(rec)
-    res = study.assess(recs, 0.6, {"mean": 0.02, "amean": 0.02, "a10": 0.02})
+    res = criterion.assess(recs, 0.6, {"mean": 0.02, "amean": 0.02, "a10": 0.02})
     res["meta"] = {"P": 1.0, "a_d": 4.0, "domain": 150.0, "windows": len(recs)}
     path = tmp_path / "report.json"
     path.write_text(json.dumps(res))

@@ -1,4 +1,4 @@
-"""The work-precision study as jobs (microdomains.workprecision and its CLI)."""
+"""The work-precision study as jobs (microdomains.workprecision, .criterion and the CLI)."""
 
 import json
 import math
@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from microdomains import criterion as cr
 from microdomains import workflow as wf
 from microdomains import workprecision as wp
 from microdomains.cli import main as cli_main
@@ -55,7 +56,7 @@ def test_dt_fit_is_exact_on_noiseless_windows():
     a = {1: 4.7, 2: 4.9}
     recs = _synthetic(np.random.default_rng(0), a, 3.0, 0.0, FIT, [1, 2], 2)
     recs[0]["mean"] += 1e-9  # one residual, so sigma_w is defined
-    fit = wp.dt_fit(recs)
+    fit = cr.dt_fit(recs)
     for k in wp.OBS:
         assert fit[k]["slope"] == pytest.approx(3.0, abs=1e-5)
         assert fit[k]["ref"][1] == pytest.approx(4.7, abs=1e-8)
@@ -74,10 +75,10 @@ def test_fit_and_deviation_standard_errors_match_their_scatter_over_replicates()
     for _ in range(800):
         recs = _synthetic(rng, a, b, sigma, FIT, [1, 2], 3)
         var = _synthetic(rng, a, 0.0, sigma, [variant], [1, 2], 3)  # no bias
-        fit = wp.dt_fit(recs + var)
+        fit = cr.dt_fit(recs + var)
         slopes.append(fit["mean"]["slope"])
         se_b.append(fit["mean"]["se_slope"])
-        d, s = wp.deviation(fit, var, "mean")
+        d, s = cr.deviation(fit, var, "mean")
         devs.append(d)
         se_d.append(s)
     assert np.std(slopes) == pytest.approx(np.mean(se_b), rel=0.1)
@@ -91,28 +92,28 @@ def test_dt_fit_refuses_windows_of_two_scenes_with_one_seed():
     for i, r in enumerate(recs):
         r["scene_digest"] = "a" if i % 2 else "b"
     with pytest.raises(ValueError, match="different scenes"):
-        wp.dt_fit(recs)
+        cr.dt_fit(recs)
     for r in recs[1:]:  # records from before digests are one unknown scene
         r.pop("scene_digest")
     with pytest.raises(ValueError, match="unknown"):
-        wp.dt_fit(recs)
+        cr.dt_fit(recs)
     recs[0].pop("scene_digest")
-    assert wp.dt_fit(recs)["n_windows"] == len(recs)
+    assert cr.dt_fit(recs)["n_windows"] == len(recs)
 
 
 def test_dt_fit_refuses_a_single_step():
     recs = _synthetic(np.random.default_rng(2), {1: 1.0}, 0.0, 0.1, ["rkc1 dt=0.001"], [1], 4)
     with pytest.raises(ValueError, match="at least two steps"):
-        wp.dt_fit(recs)
+        cr.dt_fit(recs)
 
 
 def test_verdict_and_windows_needed():
-    assert wp.verdict(0.001, 0.001, 0.004) == "met"  # 0.001 + 0.002 < 0.004
-    assert wp.verdict(0.010, 0.001, 0.004) == "not met"
-    assert wp.verdict(0.002, 0.002, 0.004) == "not shown"
+    assert cr.verdict(0.001, 0.001, 0.004) == "met"  # 0.001 + 0.002 < 0.004
+    assert cr.verdict(0.010, 0.001, 0.004) == "not met"
+    assert cr.verdict(0.002, 0.002, 0.004) == "not shown"
     # se ~ 1/sqrt(n): 2 se must shrink from 0.004 to the gap 0.002 -> 4x the windows
-    assert wp.windows_needed(0.002, 0.002, 10, 0.004) == 40
-    assert math.isinf(wp.windows_needed(0.004, 0.001, 10, 0.004))
+    assert cr.windows_needed(0.002, 0.002, 10, 0.004) == 40
+    assert math.isinf(cr.windows_needed(0.004, 0.001, 10, 0.004))
 
 
 def test_assess_finds_a_biased_variant_and_passes_an_unbiased_one():
@@ -122,13 +123,13 @@ def test_assess_finds_a_biased_variant_and_passes_an_unbiased_one():
     recs += _synthetic(rng, {s: v + 0.05 for s, v in a.items()}, 0.0, 0.002,
                        ["rkc1 dt=0.001 guards 1/0.4"], [1, 2], 6)
     recs += _synthetic(rng, a, 0.0, 0.002, [wp.DEFAULT_SETTING], [1, 2], 6)
-    res = wp.assess(recs, 0.6, se_cell={"mean": 0.02, "amean": 0.02, "a10": 0.02})
+    res = cr.assess(recs, 0.6, se_cell={"mean": 0.02, "amean": 0.02, "a10": 0.02})
     rows = {r["setting"]: r for r in res["rows"]}
     assert res["bound"]["mean"] == pytest.approx(0.004)
     assert rows["rkc1 dt=0.001 guards 1/0.4"]["verdict_mean"] == "not met"
     assert rows["rkc1 dt=0.001 guards 1/0.4"]["err_mean"] == pytest.approx(0.05, abs=0.004)
     assert rows[wp.DEFAULT_SETTING]["verdict_mean"] == "met"
-    md = wp.report_markdown(res, {"P": 1.0})
+    md = cr.report_markdown(res, {"P": 1.0})
     assert "not met" in md and wp.DEFAULT_SETTING in md
 
 

@@ -66,7 +66,7 @@ observable (dim ``observable``: mean_size, aw_mean_size, tail_weight, pdf), the 
 the scatter between replicates exceeds the bootstrap, measured over all cells of the grid
 (:func:`microdomains.stats.se_inflation`; for p(s) over all cells and bins; never below 1, and
 1 when the grid has fewer than ``SE_INFLATION_MIN_DOF`` replicate degrees of freedom). The
-bootstrap of one replicate was measured 1.36-1.42x below the scatter between seeds at D = 40
+bootstrap of one replicate was measured 1.34-1.43x below the scatter between seeds at D = 40
 (``benchmarks/results/replicates.md``): it misses the seed-level offset of the colony's slow
 memory. ``se_inflation_factor`` (+``_se``, ``_dof``, ``_groups``) keep the measurement.
 The Eq. 1 fit of the pooled counts likewise: ``fit_pooled_se`` = ``fit_pooled_se_model`` (the
@@ -740,7 +740,7 @@ def _inflation_text(i: st.SeInflation) -> str:
     """How a pooled s.e. was calibrated, for its long_name (says so when it was not)."""
     if i.dof < st.SE_INFLATION_MIN_DOF:
         return (f"1: not calibrated, {i.dof} replicate degrees of freedom < "
-                f"{st.SE_INFLATION_MIN_DOF}; the bootstrap alone was measured 1.36-1.42x too "
+                f"{st.SE_INFLATION_MIN_DOF}; the bootstrap alone was measured 1.34-1.43x too "
                 "small at D = 40")
     return f"{i.applied:.3g}, measured {i.factor:.3g} +- {i.factor_se:.2g} over {i.dof} dof"
 

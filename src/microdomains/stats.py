@@ -26,7 +26,7 @@ definitions (``shared/MODEL.md``, *Size statistics*; paper, Results):
   so there is no binning bias. See :func:`fit_eq1`.
 - **Uncertainty** by a moving-block bootstrap over frames (neighbouring snapshots are
   correlated); see :func:`block_bootstrap` and :func:`auto_block_length`. The bootstrap of one
-  replicate misses the seed-to-seed offset of a colony's slow memory (measured 1.36-1.42x too
+  replicate misses the seed-to-seed offset of a colony's slow memory (measured 1.34-1.43x too
   small at D = 40, ``benchmarks/results/replicates.md``); :func:`se_inflation` measures the
   factor from the scatter between replicates.
 """

@@ -80,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
     import math
     from pathlib import Path
 
+    from .. import criterion
     from .. import workprecision as wp
     from ..provenance import check_writable, code_version
 
@@ -136,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
                                 or not set(se_cell) <= set(wp.OBS)):
         raise ValueError(f"--se-cell must be a JSON mapping with keys among {wp.OBS}; "
                          f"got {args.se_cell!r}")
-    result = wp.assess(recs, args.length, se_cell)
+    result = criterion.assess(recs, args.length, se_cell)
     meta = {**json.loads(physics.pop()), "windows": len(recs), "length": args.length,
             "scene_seeds": sorted({r["seed"] for r in recs}), "code_version": code_version(),
             "window_code_versions": sorted({r.get("code_version", "?") for r in recs})}
@@ -145,5 +146,5 @@ def run(args: argparse.Namespace) -> int:
     from ..provenance import atomic_path
 
     with atomic_path(args.out_md) as tmp:
-        tmp.write_text(wp.report_markdown(result, meta))
+        tmp.write_text(criterion.report_markdown(result, meta))
     return 0

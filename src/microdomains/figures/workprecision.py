@@ -480,14 +480,14 @@ def make_wp_contact(path: str | Path | None = None, data: dict | None = None):
     return fig
 
 
-#: verdict of microdomains.workprecision.verdict -> marker fill
+#: verdict of microdomains.criterion.verdict -> marker fill
 VERDICT_FILL = {"met": "full", "not shown": "none", "not met": "x"}
 CRITERION_OBS = (("mean", r"$\langle s\rangle$"), ("amean", r"$\langle s\rangle_A$"))
 
 
 def make_wp_criterion(path: str | Path | None = None, data: dict | None = None):
     """Figure ``wp_criterion`` from a work-precision report (``report.json`` of rule
-    wp_report, :func:`microdomains.workprecision.assess`): one panel per observable
+    wp_report, :func:`microdomains.criterion.assess`): one panel per observable
     (<s>, <s>_A) of |err| against the wall time per time unit of each setting's windows,
     error bars 2 se (the verdict's), the bound se_cell / 5 as a dashed line; filled = met,
     open = not shown, cross = not met; settings of the dt -> 0 fit joined by a line."""
