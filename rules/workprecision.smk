@@ -47,8 +47,7 @@ rule wp_window:
         "{params.py} -m microdomains workprecision window --scene {input.scene}"
         " --setting '{params.label}' --rng {wildcards.rng} --discard {params.wp[discard]}"
         " --length {params.wp[window]} --every {params.wp[every]} --threads {threads}"
-        " --out {output}"
-        " > {log} 2>&1"
+        " --out {output} --quiet > {log} 2>&1"
 
 
 rule wp_report:

@@ -265,8 +265,10 @@ def observables(sizes: np.ndarray) -> dict:
 
 def window(P: float, a_d: float, domain: float, E: float, seed: int, scene: State,
            label: str, discard: float, length: float, every: float,
-           rng: int = RNG_OFFSET, edges: np.ndarray | None = None) -> dict:
-    """One observable window (see the module docstring); ``edges`` default: log bins."""
+           rng: int = RNG_OFFSET, edges: np.ndarray | None = None,
+           progress: bool = False) -> dict:
+    """One observable window (see the module docstring); ``edges`` default: log bins;
+    ``progress``: a bar on stderr (simulated time of the window, N)."""
     if not (discard >= 0 and length > 0 and 0 < every <= length):
         raise ValueError(f"window needs discard >= 0, length > 0 and 0 < every <= length; "
                          f"got discard={discard}, length={length}, every={every}")
@@ -274,15 +276,27 @@ def window(P: float, a_d: float, domain: float, E: float, seed: int, scene: Stat
         edges = log_bin_edges(BINS_PER_DECADE, S_MAX)
     lab, name, kw, overrides = setting(label)
     p, run = make_run(P, a_d, domain, E, seed, scene, name, kw, overrides, rng)
-    t = run.advance(scene.t, scene.t + discard)
-    frames = []
-    w0 = time.perf_counter()
-    ev0 = run.integrator.stats()["rhs_evals"]
-    t_end = t + length
-    while t < t_end - 1e-9:
-        t = run.advance(t, min(t + every, t_end))
-        frames.append(cluster_sizes(P, p.width, run.state))
-    wall = time.perf_counter() - w0
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=discard + length, unit="t", desc=f"window {lab} rng {rng}")
+    try:
+        t = run.advance(scene.t, scene.t + discard)
+        frames = []
+        w0 = time.perf_counter()
+        ev0 = run.integrator.stats()["rhs_evals"]
+        t_end = t + length
+        while t < t_end - 1e-9:
+            if bar is not None:
+                bar.set_postfix(N=run.state.n_alive, refresh=False)
+                bar.update(t - scene.t - bar.n)
+            t = run.advance(t, min(t + every, t_end))
+            frames.append(cluster_sizes(P, p.width, run.state))
+        wall = time.perf_counter() - w0
+    finally:
+        if bar is not None:
+            bar.close()
     st = run.integrator.stats()
     sizes = np.concatenate(frames)
     counts, _, _ = histogram_sizes(sizes, edges)

@@ -40,6 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     wi.add_argument("--every", type=float, required=True)
     wi.add_argument("--threads", type=int, default=None)
     wi.add_argument("--out", required=True, metavar="FILE", help="window JSON")
+    wi.add_argument("--quiet", action="store_true", help="no progress bar")
 
     rp = sub.add_parser("report", help="the dt -> 0 fit and the criterion over windows")
     rp.add_argument("windows", nargs="+", metavar="WINDOW_JSON")
@@ -105,7 +106,8 @@ def run(args: argparse.Namespace) -> int:
         _threads(args.threads)
         scene, meta = wp.load_scene(args.scene)
         rec = wp.window(meta["P"], meta["a_d"], meta["domain"], meta["E"], meta["seed"], scene,
-                        label, args.discard, args.length, args.every, args.rng)
+                        label, args.discard, args.length, args.every, args.rng,
+                        progress=not args.quiet)
         import numba
 
         rec.update(scene=str(args.scene), scene_meta=meta, discard=args.discard,
