@@ -31,7 +31,6 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from microdomains.clusters import find_clusters
 from microdomains.provenance import code_version
 from microdomains.sim import Params
 from microdomains.sim.integrators import contact_energy  # noqa: F401 (documented helper)
@@ -39,9 +38,12 @@ from microdomains.sim.run import _Run
 from microdomains.sim.state import State
 from microdomains.stats import area_weighted_mean_size, histogram_sizes, log_bin_edges
 
+# shared with the D = 150 study (and imported from here by stiffness.py, contact_control.py)
+from microdomains.workprecision import SKIN_OVER_W, copy_state
+from microdomains.workprecision import cluster_sizes as observe
+
 RESULTS = Path(__file__).resolve().parent / "results"
 SCENES = RESULTS / "wp_scenes"
-SKIN_OVER_W = 0.4
 
 #: integrator settings of the study: (name, {params})
 SETTINGS = [
@@ -83,16 +85,6 @@ def grow_scene(P, D, seed, E_grow, dt_grow, t_end, relax=0.0):
     run.state.t = t
     np.savez(path, **run.state.to_arrays())
     return run.state, time.perf_counter() - t0
-
-
-def copy_state(st):
-    return State.from_arrays(st.to_arrays())
-
-
-def observe(P, w, st):
-    f = st.frame()
-    c = find_clusters(f["x"], f["y"], f["theta"], f["length"], P=P, width=w, ids=f["id"])
-    return c.size
 
 
 def window(P, D, seed, scene, name, kw, discard, length, every=0.25):

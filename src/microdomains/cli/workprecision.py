@@ -67,13 +67,18 @@ def _threads(n: int | None) -> None:
         numba.set_num_threads(n)
 
 
-def _write_json(obj, path) -> None:
-    import json
-
+def _write(path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically (a failed job leaves no file)."""
     from ..provenance import atomic_path
 
     with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(obj, indent=1, sort_keys=True) + "\n")
+        tmp.write_text(text)
+
+
+def _write_json(obj, path) -> None:
+    import json
+
+    _write(path, json.dumps(obj, indent=1, sort_keys=True) + "\n")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -145,8 +150,5 @@ def run(args: argparse.Namespace) -> int:
             "window_code_versions": sorted({r.get("code_version", "?") for r in recs})}
     result["meta"] = meta
     _write_json(result, args.out_json)
-    from ..provenance import atomic_path
-
-    with atomic_path(args.out_md) as tmp:
-        tmp.write_text(criterion.report_markdown(result, meta))
+    _write(args.out_md, criterion.report_markdown(result, meta))
     return 0
