@@ -26,8 +26,11 @@ D = 150 scene (bench_sim.GROWN_D150, one thread):
 3. the projected cost of one implicit step in rhs evaluations (rhs + scan + iterations),
    against rkc1's measured evaluations per step on the same scene;
 4. short-horizon trajectory errors (``--horizon`` from the scene, growth switched off so
-   that no division makes the runs incomparable) of the implicit step and of rkc1 against
-   rkc1 at dt = 2.5e-5: max and median |dr| / w and |dtheta| over the agents.
+   that no division makes the runs incomparable) of the linearly implicit step and of rkc1
+   against rkc1 at dt = 2.5e-5: max and median |dr| / w and |dtheta| over the agents;
+5. whether implicit Euler itself is within reach: simplified Newton iterations with the
+   frozen linearisation from the scene at h = 1e-4 and 1e-3 (residual and corrections per
+   iteration).
 
 It does not build an integrator of the package: what the numbers say is whether building
 one is worth it, and what its accuracy study must show (see the README, issue 9).
@@ -63,6 +66,11 @@ STEPS = (1e-3, 2e-3)
 RTOLS = (1e-2, 1e-3, 1e-4)
 #: reference of the trajectory errors (as work_precision_d150.TRAJ_REF)
 REF_DT = 2.5e-5
+#: (dt, CG rtol) of the linearly implicit runs
+IMPLICIT_RUNS = ((1e-3, 1e-2), (1e-3, 1e-3), (2e-3, 1e-3))
+#: steps of the Newton histories, and the iterations shown
+NEWTON_STEPS = (1e-4, 1e-3)
+NEWTON_ITERATIONS = 6
 
 
 def _best(fn, reps: int = 5, inner: int = 3) -> float:
@@ -181,9 +189,32 @@ def solve(op, b, rtol, M=None, maxiter=5000):
     return z, it[0], wall
 
 
-class LinearImplicitEuler(I.Integrator):
-    """(I + h M K) dq = h v(q) by block-Jacobi CG to ``rtol`` (scratch integrator of this
-    benchmark, fixed step, not registered in the package)."""
+def newton_iterates(system, h: float, rtol: float):
+    """Simplified Newton iterations for implicit Euler q1 = q0 + h v(q1) from the system's
+    state q0, with the linearisation K of q0 as the Jacobian: (I + h M0 K) dq = -G(q1),
+    G = q1 - q0 - h v(q1), each solved by block-Jacobi CG to ``rtol``. Yields, after each
+    iteration, ``(q1, dq, G, cg_iterations)`` ((n, 3) arrays; G is the residual the
+    iteration corrected). The first iterate is the linearly implicit (W-method) step."""
+    st = system.state
+    q0 = np.stack([st.x, st.y, st.theta], 1)
+    lin = Linearisation(system)
+    op, prec = lin.operator(h), block_jacobi(lin.sparse(), h)
+    sm3 = lin.sm[:, :3]
+    inv = np.where(sm3 > 0.0, 1.0 / np.where(sm3 > 0.0, sm3, 1.0), 0.0)
+    q1 = q0.copy()
+    while True:
+        v = np.stack(system.rhs(*(q1[:, d].copy() for d in range(3)))[:3], 1)
+        g = q1 - q0 - h * v
+        z, its, _ = solve(op, -inv_sqrt_mobility(lin.sm, inv, g).ravel(), rtol, M=prec)
+        dq = lin.sqrt_mobility(z.reshape(-1, 3))
+        q1 = q1 + dq
+        yield q1, dq, g, its
+
+
+class LinearlyImplicitEuler(I.Integrator):
+    """The first iterate of :func:`newton_iterates` as a fixed-step method (scratch
+    integrator of this benchmark, not registered in the package): one rhs, one scan and one
+    CG solve per step."""
 
     def __init__(self, params: Params, rtol: float) -> None:
         super().__init__(params)
@@ -193,20 +224,42 @@ class LinearImplicitEuler(I.Integrator):
     def step(self, system, t, t_stop):
         n_steps, h = I._equal_steps(I._remaining(t, t_stop), self.params.dt)
         st = system.state
-        system.rhs()
-        w = system._work
-        f = np.stack([w["fx"], w["fy"], w["tq"]], 1)
-        lin = Linearisation(system)
-        b = (h * lin.sqrt_mobility(f)).ravel()
-        z, its, _ = solve(lin.operator(h), b, self.rtol, M=block_jacobi(lin.sparse(), h))
-        dq = lin.sqrt_mobility(z.reshape(-1, 3))
-        st.x += dq[:, 0]
-        st.y += dq[:, 1]
-        st.theta += dq[:, 2]
+        q1, _, _, its = next(newton_iterates(system, h, self.rtol))
+        dq = q1 - np.stack([st.x, st.y, st.theta], 1)
+        st.x[:], st.y[:], st.theta[:] = q1[:, 0], q1[:, 1], q1[:, 2]
         self.iterations += its
         disp = float(np.sqrt(np.max(dq[:, 0] ** 2 + dq[:, 1] ** 2)))
         self._record(h, disp, float(np.max(np.abs(dq[:, 2]))), 1)
         return t_stop if n_steps == 1 else t + h
+
+
+def newton_history(params: Params, h: float, rtol: float, iterations: int) -> list[dict]:
+    """Residual and corrections of the first ``iterations`` Newton iterates from the scene
+    (growth off): does implicit Euler with the frozen linearisation converge?"""
+    run = restored_run(params, GROWN_D150)
+    run.system.prepare()
+    w = params.width
+    out = []
+    for k, (_, dq, g, its) in enumerate(newton_iterates(run.system, h, rtol)):
+        dr = np.hypot(dq[:, 0], dq[:, 1]) / w
+        dth = np.abs(dq[:, 2])
+        out.append({"iteration": k, "residual_max": float(np.hypot(g[:, 0], g[:, 1]).max() / w),
+                    "dr_max": float(dr.max()), "dr_median": float(np.median(dr)),
+                    "dtheta_max": float(dth.max()), "dtheta_median": float(np.median(dth)),
+                    "cg": its})
+        if k + 1 == iterations:
+            return out
+    return out
+
+
+def inv_sqrt_mobility(sm: np.ndarray, inv: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """M^{-1/2} v per agent: 1/sqrt factors ``inv`` (n, 3) on the parallel, perpendicular
+    and rotational parts (zero for dead slots), axes from ``sm``."""
+    ux, uy = sm[:, 3], sm[:, 4]
+    par = ux * v[:, 0] + uy * v[:, 1]
+    px, py = par * ux, par * uy
+    return np.stack([inv[:, 0] * px + inv[:, 1] * (v[:, 0] - px),
+                     inv[:, 0] * py + inv[:, 1] * (v[:, 1] - py), inv[:, 2] * v[:, 2]], 1)
 
 
 def _run(params: Params, horizon: float, integrator=None):
@@ -309,19 +362,24 @@ def main(argv=None) -> int:
         s = r.integrator.stats()
         traj.append({"method": "rkc1", "dt": dt, "rtol": None, "wall_per_time": wpt,
                      "rhs_per_step": s["rhs_evals"] / s["steps"], **_errors(r, ref, width)})
-    for dt, rtol in ((1e-3, 1e-2), (1e-3, 1e-3), (2e-3, 1e-3)):
+    for dt, rtol in IMPLICIT_RUNS:
         p = replace(params, dt=dt)
-        integ = LinearImplicitEuler(p, rtol)
+        integ = LinearlyImplicitEuler(p, rtol)
         r, wpt = _run(p, args.horizon, integ)
         s = integ.stats()
-        traj.append({"method": "linearly implicit Euler, block-Jacobi CG", "dt": dt,
-                     "rtol": rtol, "wall_per_time": wpt,
+        traj.append({"method": "linearly implicit Euler", "dt": dt, "rtol": rtol,
+                     "wall_per_time": wpt, "rhs_per_step": s["rhs_evals"] / s["steps"],
                      "cg_per_step": integ.iterations / s["steps"], **_errors(r, ref, width)})
     for r in traj:
         print(f"  {r['method']} dt {r['dt']:g} rtol {r['rtol']}: dr max {r['dr_max']:.3g} w, "
               f"median {r['dr_median']:.3g} w; dtheta max {r['dtheta_max']:.3g}",
               file=sys.stderr, flush=True)
     out["trajectory"] = traj
+    out["newton"] = {f"{h:g}": newton_history(params, h, 1e-3, NEWTON_ITERATIONS)
+                     for h in NEWTON_STEPS}
+    for h, rows in out["newton"].items():
+        print(f"  Newton at h {h}: residual max " + ", ".join(
+            f"{r['residual_max']:.3g}" for r in rows), file=sys.stderr, flush=True)
     out["wall_s"] = time.perf_counter() - t_all
     with atomic_path(RESULTS / "linear_implicit.json") as tmp:
         tmp.write_text(json.dumps(out, indent=1))
@@ -372,15 +430,28 @@ def report(d: dict) -> str:
           f"runs in Python and scipy, not tuned). For scale, the reference itself moved the "
           f"agents by median {m['dr_median']:.3g} w (max {m['dr_max']:.3g} w) and turned them "
           f"by median {m['dtheta_median']:.3g} rad (max {m['dtheta_max']:.3g}):", "",
-          "| method | dt | rtol | rhs / step | CG / step | dr max | dr median | dtheta max "
-          "| dtheta median | wall s / time unit |", "|---|---|---|---|---|---|---|---|---|---|"]
+          "| method | dt | CG rtol | rhs / step | CG / step | dr max | dr median "
+          "| dtheta max | dtheta median | wall s / time unit |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
     for r in d["trajectory"]:
         rtol = "-" if r["rtol"] is None else f"{r['rtol']:g}"
-        rhs = f"{r['rhs_per_step']:.1f}" if "rhs_per_step" in r else "1 + scan"
+        rhs = f"{r['rhs_per_step']:.1f}" + (" + scan" if "cg_per_step" in r else "")
         cg = f"{r['cg_per_step']:.1f}" if "cg_per_step" in r else "-"
-        L.append(f"| {r['method']} | {r['dt']:g} | {rtol} | {rhs} | {cg} | {r['dr_max']:.3g} "
+        L.append(f"| {r['method']} | {r['dt']:g} | {rtol} | {rhs} | {cg} | "
+                 f"{r['dr_max']:.3g} "
                  f"| {r['dr_median']:.3g} | {r['dtheta_max']:.3g} | {r['dtheta_median']:.3g} "
                  f"| {r['wall_per_time']:.0f} |")
+    L += ["", "Implicit Euler by simplified Newton with the frozen linearisation of the scene "
+          "(growth off, CG rtol 1e-3): per iteration the largest residual |G| (w) that it "
+          "corrected, and the largest and median correction (w, rad). Iteration 0 is the "
+          "linearly implicit step:", "",
+          "| h | iteration | residual max | dr max | dr median | dtheta max | dtheta median "
+          "| CG |", "|---|---|---|---|---|---|---|---|"]
+    for h, rows in d["newton"].items():
+        for r in rows:
+            L.append(f"| {h} | {r['iteration']} | {r['residual_max']:.3g} | {r['dr_max']:.3g} "
+                     f"| {r['dr_median']:.3g} | {r['dtheta_max']:.3g} | "
+                     f"{r['dtheta_median']:.3g} | {r['cg']} |")
     L += ["", f"Wall time {d['wall_s']:.0f} s."]
     return "\n".join(L) + "\n"
 
