@@ -84,6 +84,16 @@ def _best(fn, reps: int = 5, inner: int = 3) -> float:
     return best
 
 
+def _apply_factors(fac: np.ndarray, ux: np.ndarray, uy: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Per row: factor fac[:, 0] on the part of v's translation along (ux, uy), fac[:, 1] on
+    the part across, fac[:, 2] on its rotation (v, fac: (m, 3)). With the factors of
+    ``integrators._sqrt_mobility`` this is M^{1/2} v, with their inverses M^{-1/2} v."""
+    par = ux * v[:, 0] + uy * v[:, 1]
+    px, py = par * ux, par * uy
+    return np.stack([fac[:, 0] * px + fac[:, 1] * (v[:, 0] - px),
+                     fac[:, 0] * py + fac[:, 1] * (v[:, 1] - py), fac[:, 2] * v[:, 2]], 1)
+
+
 class Linearisation:
     """S = M^{1/2} K M^{1/2} of a system's current state, matrix-free and assembled."""
 
@@ -103,9 +113,16 @@ class Linearisation:
         return self._out
 
     def sqrt_mobility(self, v: np.ndarray) -> np.ndarray:
+        """M^{1/2} v for v (n, 3)."""
         out = np.empty_like(v)
         I._apply_sqrt_mobility(self.sm, v, out)
         return out
+
+    def inv_sqrt_mobility(self, v: np.ndarray) -> np.ndarray:
+        """M^{-1/2} v for v (n, 3) (zero on dead slots)."""
+        fac = self.sm[:, :3]
+        inv = np.where(fac > 0.0, 1.0 / np.where(fac > 0.0, fac, 1.0), 0.0)
+        return _apply_factors(inv, self.sm[:, 3], self.sm[:, 4], v)
 
     def sparse(self) -> sp.csr_matrix:
         """S assembled from the contact list: 36 entries k_c gamma gamma^T per contact,
@@ -114,14 +131,11 @@ class Linearisation:
         a, b = self.cidx[:nc, 0], self.cidx[:nc, 1]
         k, nx, ny, ca, cb = (self.cval[:nc, j] for j in range(5))
 
-        def msqrt(i, gx, gy, gt):
-            ux, uy = sm[i, 3], sm[i, 4]
-            par = ux * gx + uy * gy
-            px, py = par * ux, par * uy
-            return np.stack([sm[i, 0] * px + sm[i, 1] * (gx - px),
-                             sm[i, 0] * py + sm[i, 1] * (gy - py), sm[i, 2] * gt], 1)
+        def msqrt(i, g):
+            return _apply_factors(sm[i, :3], sm[i, 3], sm[i, 4], g)
 
-        gam = np.concatenate([msqrt(a, nx, ny, ca), msqrt(b, -nx, -ny, -cb)], 1)
+        gam = np.concatenate([msqrt(a, np.stack([nx, ny, ca], 1)),
+                              msqrt(b, -np.stack([nx, ny, cb], 1))], 1)
         idx = np.concatenate([3 * a[:, None] + np.arange(3), 3 * b[:, None] + np.arange(3)], 1)
         rows = np.repeat(idx, 6, axis=1).ravel()
         cols = np.tile(idx, (1, 6)).ravel()
@@ -135,7 +149,7 @@ class Linearisation:
             matvec=lambda x: x + h * self.matvec(x.reshape(n, 3)).ravel())
 
 
-def jacobian_check(system, lin: Linearisation, f, eps: float = 1e-7) -> dict:
+def jacobian_check(system, lin: Linearisation, eps: float = 1e-7) -> dict:
     """The linearisation -M K against the finite-difference Jacobian of the rhs,
     (v(q + eps u) - v(q)) / eps for a random u over all coordinates: per component (x, y,
     theta) the median |difference| / median |fd| and the max |difference| / max |fd|."""
@@ -199,13 +213,11 @@ def newton_iterates(system, h: float, rtol: float):
     q0 = np.stack([st.x, st.y, st.theta], 1)
     lin = Linearisation(system)
     op, prec = lin.operator(h), block_jacobi(lin.sparse(), h)
-    sm3 = lin.sm[:, :3]
-    inv = np.where(sm3 > 0.0, 1.0 / np.where(sm3 > 0.0, sm3, 1.0), 0.0)
     q1 = q0.copy()
     while True:
         v = np.stack(system.rhs(*(q1[:, d].copy() for d in range(3)))[:3], 1)
         g = q1 - q0 - h * v
-        z, its, _ = solve(op, -inv_sqrt_mobility(lin.sm, inv, g).ravel(), rtol, M=prec)
+        z, its, _ = solve(op, -lin.inv_sqrt_mobility(g).ravel(), rtol, M=prec)
         dq = lin.sqrt_mobility(z.reshape(-1, 3))
         q1 = q1 + dq
         yield q1, dq, g, its
@@ -250,16 +262,6 @@ def newton_history(params: Params, h: float, rtol: float, iterations: int) -> li
         if k + 1 == iterations:
             return out
     return out
-
-
-def inv_sqrt_mobility(sm: np.ndarray, inv: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """M^{-1/2} v per agent: 1/sqrt factors ``inv`` (n, 3) on the parallel, perpendicular
-    and rotational parts (zero for dead slots), axes from ``sm``."""
-    ux, uy = sm[:, 3], sm[:, 4]
-    par = ux * v[:, 0] + uy * v[:, 1]
-    px, py = par * ux, par * uy
-    return np.stack([inv[:, 0] * px + inv[:, 1] * (v[:, 0] - px),
-                     inv[:, 0] * py + inv[:, 1] * (v[:, 1] - py), inv[:, 2] * v[:, 2]], 1)
 
 
 def _run(params: Params, horizon: float, integrator=None):
@@ -312,7 +314,7 @@ def main(argv=None) -> int:
                    / np.abs(lin.matvec(v)).max())
     lam = float(spla.eigsh(S, k=1, which="LA", return_eigenvectors=False, tol=1e-8)[0])
     lanczos, gersh = I.spectral_estimate(system)
-    jac = jacobian_check(system, lin, f)
+    jac = jacobian_check(system, lin)
     out.update(jacobian=jac, rhs_ms=t_rhs * 1e3, scan_ms=t_scan * 1e3, matvec_ms=t_mv * 1e3,
                contacts=int(lin.nc), matvec_rel_err=mv_err, lambda_max=lam,
                lanczos=float(lanczos), gershgorin=float(gersh))
